@@ -45,6 +45,7 @@ __all__ = [
     "Traction",
     "Environment",
     "ModelOptions",
+    "Imperfections",
     "BearingSpec",
     "OperatingPoint",
     "check_range",
@@ -315,7 +316,7 @@ class Traction(_Validated):
     rolling_resistance: float = 0.02
     strips: int = 5
     slip_regularization: float = 1.0e-4
-    extrapolation: str = "clamp"
+    extrapolation: str = "power"
 
     def _validate(self) -> None:
         check_range("traction.scale", self.scale, 0.0, 10.0)
@@ -404,6 +405,44 @@ class ModelOptions(_Validated):
 
 
 @dataclass(frozen=True)
+class Imperfections(_Validated):
+    """Departures from the ideal bearing (all zero by default; used by the diagnosis catalogue).
+
+    Attributes:
+        outer_waviness_amplitude: radial amplitude of outer-raceway waviness [m].
+        outer_waviness_order: number of waves around the outer raceway [-].
+        outer_defect_depth: depth of a localized outer-race defect (a dent) [m].
+        outer_defect_angle: azimuth of the defect centre from +y towards +z [rad].
+        outer_defect_width: angular half-width of the defect [rad].
+        outer_misalignment_y, outer_misalignment_z: static tilt of the outer ring about the
+            y and z axes [rad].
+    """
+
+    outer_waviness_amplitude: float = 0.0
+    outer_waviness_order: int = 0
+    outer_defect_depth: float = 0.0
+    outer_defect_angle: float = 0.0
+    outer_defect_width: float = 0.02
+    outer_misalignment_y: float = 0.0
+    outer_misalignment_z: float = 0.0
+
+    def _validate(self) -> None:
+        check_range("imperfections.outer_waviness_amplitude", self.outer_waviness_amplitude, 0.0, 20e-6, unit="m")
+        check_range("imperfections.outer_waviness_order", self.outer_waviness_order, 0, 200)
+        check_range("imperfections.outer_defect_depth", self.outer_defect_depth, 0.0, 50e-6, unit="m")
+        check_range("imperfections.outer_defect_angle", self.outer_defect_angle, -2 * math.pi, 2 * math.pi, unit="rad")
+        check_range("imperfections.outer_defect_width", self.outer_defect_width, 1e-4, 1.0, unit="rad")
+        check_range("imperfections.outer_misalignment_y", self.outer_misalignment_y, -5e-3, 5e-3, unit="rad")
+        check_range("imperfections.outer_misalignment_z", self.outer_misalignment_z, -5e-3, 5e-3, unit="rad")
+
+    @property
+    def active(self) -> bool:
+        """True when any outer-ring imperfection is switched on."""
+        return bool(self.outer_waviness_amplitude > 0 and self.outer_waviness_order > 0) or \
+            self.outer_defect_depth > 0 or self.outer_misalignment_y != 0 or self.outer_misalignment_z != 0
+
+
+@dataclass(frozen=True)
 class BearingSpec(_Validated):
     """Everything about the bearing and its surroundings that does not change during a run."""
 
@@ -413,6 +452,7 @@ class BearingSpec(_Validated):
     traction: Traction = field(default_factory=Traction)
     environment: Environment = field(default_factory=Environment)
     model: ModelOptions = field(default_factory=ModelOptions)
+    imperfections: Imperfections = field(default_factory=Imperfections)
 
     def _validate(self) -> None:
         g, c = self.geometry, self.cage
@@ -467,6 +507,7 @@ _SUBTYPES = {
     ("BearingSpec", "traction"): Traction,
     ("BearingSpec", "environment"): Environment,
     ("BearingSpec", "model"): ModelOptions,
+    ("BearingSpec", "imperfections"): Imperfections,
     ("Materials", "rings"): Material,
     ("Materials", "balls"): Material,
     ("Materials", "cage"): Material,

@@ -1,0 +1,213 @@
+"""Time integration: a compiled Dormand-Prince 5(4) integrator and a scipy reference path.
+
+:func:`dopri_run` is the fast path: the whole step loop (stages, error control, dense output,
+divergence checks) runs inside numba, calling :func:`bearing_model.kernels.rhs` directly, so
+there is no Python overhead per step. It is the classical RK5(4)7M pair of Dormand & Prince
+(J. Comput. Appl. Math. 6, 1980) with first-same-as-last, a PI step-size controller
+(Hairer & Wanner, Solving ODEs II, Sec. IV.2) and cubic Hermite dense output between the
+accepted steps for outputs at a fixed interval.
+
+:func:`scipy_run` integrates the *same* right-hand side with ``scipy.integrate.solve_ivp``
+(any of its methods): the reference path the tests and the benchmark compare against.
+
+Status codes of a run: 0 reached the end; 1 non-finite state; 2 a contact penetration beyond
+``model.max_penetration``; 3 step size below ``h_min``; 4 step budget exhausted.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import state as S
+from .kernels import rhs
+
+STATUS_MESSAGES = {
+    0: "ok",
+    1: "non-finite state",
+    2: "contact penetration beyond model.max_penetration",
+    3: "step size fell below h_min",
+    4: "step budget exhausted",
+}
+
+# Dormand-Prince 5(4) tableau
+_C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
+_A21 = 1.0 / 5.0
+_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
+_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+_A61, _A62, _A63, _A64, _A65 = 9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0
+_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+# error coefficients b - b_hat
+_E1 = 71.0 / 57600.0
+_E3 = -71.0 / 16695.0
+_E4 = 71.0 / 1920.0
+_E5 = -17253.0 / 339200.0
+_E6 = 22.0 / 525.0
+_E7 = -1.0 / 40.0
+
+
+@njit(cache=True)
+def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
+              t_next_out, dt_out, Y_out, D_out, T_out, max_steps):
+    """Integrate from ``t0`` to ``t_end``; write outputs at ``t_next_out + k dt_out``.
+
+    Returns (t, y, h, n_out, status, n_steps, n_rejected, n_rhs). ``y`` is the last accepted
+    state (the last good one when the run stops early); outputs fill ``Y_out``/``D_out``/
+    ``T_out`` from row 0 up to ``n_out``.
+    """
+    n = y0.shape[0]
+    nd = D_out.shape[1]
+    y = y0.copy()
+    t = t0
+    h = min(h0, h_max)
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    k5 = np.empty(n)
+    k6 = np.empty(n)
+    k7 = np.empty(n)
+    yt = np.empty(n)
+    y5 = np.empty(n)
+    dtmp = np.empty(nd)
+    yo = np.empty(n)
+    rhs(t, y, P, BP, GN, GW, TL, k1, dtmp, False)
+    n_rhs = 1
+    n_out = 0
+    n_max_out = Y_out.shape[0]
+    status = 0
+    steps = 0
+    rejected = 0
+    err_old = 1e-4
+    # outputs at t0 itself
+    while n_out < n_max_out and t_next_out <= t + 1e-15:
+        Y_out[n_out, :] = y
+        rhs(t, y, P, BP, GN, GW, TL, yo, dtmp, True)
+        D_out[n_out, :] = dtmp
+        T_out[n_out] = t
+        n_out += 1
+        t_next_out += dt_out
+    while t < t_end - 1e-15:
+        if steps >= max_steps:
+            status = 4
+            break
+        if h < h_min:
+            status = 3
+            break
+        last = False
+        if t + h >= t_end:
+            h = t_end - t
+            last = True
+        for i in range(n):
+            yt[i] = y[i] + h * _A21 * k1[i]
+        rhs(t + _C2 * h, yt, P, BP, GN, GW, TL, k2, dtmp, False)
+        for i in range(n):
+            yt[i] = y[i] + h * (_A31 * k1[i] + _A32 * k2[i])
+        rhs(t + _C3 * h, yt, P, BP, GN, GW, TL, k3, dtmp, False)
+        for i in range(n):
+            yt[i] = y[i] + h * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
+        rhs(t + _C4 * h, yt, P, BP, GN, GW, TL, k4, dtmp, False)
+        for i in range(n):
+            yt[i] = y[i] + h * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
+        rhs(t + _C5 * h, yt, P, BP, GN, GW, TL, k5, dtmp, False)
+        for i in range(n):
+            yt[i] = y[i] + h * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i] + _A65 * k5[i])
+        rhs(t + h, yt, P, BP, GN, GW, TL, k6, dtmp, False)
+        for i in range(n):
+            y5[i] = y[i] + h * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i] + _B6 * k6[i])
+        pen = rhs(t + h, y5, P, BP, GN, GW, TL, k7, dtmp, False)
+        n_rhs += 6
+        # error norm (RMS)
+        acc = 0.0
+        finite = True
+        for i in range(n):
+            e = h * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i] + _E7 * k7[i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(y5[i]))
+            r = e / sc
+            acc += r * r
+            if not math.isfinite(y5[i]):
+                finite = False
+        err = math.sqrt(acc / n)
+        if not finite or not math.isfinite(err):
+            # shrink hard; if the step is already tiny the state itself has gone bad
+            if h <= 4.0 * h_min:
+                status = 1
+                break
+            h *= 0.25
+            rejected += 1
+            continue
+        if err <= 1.0:
+            if pen > 1.0:
+                status = 2
+                break
+            # dense output on [t, t + h] (cubic Hermite with k1, k7)
+            t1 = t + h
+            while n_out < n_max_out and t_next_out <= t1 + 1e-15:
+                th = (t_next_out - t) / h
+                h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+                h10 = th * (1.0 - th) * (1.0 - th)
+                h01 = th * th * (3.0 - 2.0 * th)
+                h11 = th * th * (th - 1.0)
+                for i in range(n):
+                    yo[i] = h00 * y[i] + h10 * h * k1[i] + h01 * y5[i] + h11 * h * k7[i]
+                Y_out[n_out, :] = yo
+                rhs(t_next_out, yo, P, BP, GN, GW, TL, yt, dtmp, True)
+                n_rhs += 1
+                D_out[n_out, :] = dtmp
+                T_out[n_out] = t_next_out
+                n_out += 1
+                t_next_out += dt_out
+            t = t1
+            for i in range(n):
+                y[i] = y5[i]
+                k1[i] = k7[i]
+            steps += 1
+            # PI controller (Hairer-Wanner: beta = 0.04, exponent 0.2 - 0.75 beta)
+            fac = 0.9 * err ** (-0.17) * err_old ** 0.04 if err > 1e-10 else 5.0
+            fac = min(5.0, max(0.2, fac))
+            err_old = max(err, 1e-4)
+            if not last:
+                h = min(h * fac, h_max)
+        else:
+            rejected += 1
+            fac = max(0.2, 0.9 * err ** (-0.2))
+            h *= fac
+    return t, y, h, n_out, status, steps, rejected, n_rhs
+
+
+@njit(cache=True)
+def _rhs_only(t, y, P, BP, GN, GW, TL, nd):
+    dy = np.empty(y.shape[0])
+    d = np.empty(nd)
+    rhs(t, y, P, BP, GN, GW, TL, dy, d, False)
+    return dy
+
+
+@njit(cache=True)
+def diagnostics(t, y, P, BP, GN, GW, TL, nd):
+    """Diagnostics vector (state.DIAG_*) and dy/dt at one state."""
+    dy = np.empty(y.shape[0])
+    d = np.empty(nd)
+    rhs(t, y, P, BP, GN, GW, TL, dy, d, True)
+    return d, dy
+
+
+def scipy_run(model, y0, t0, t_end, t_eval, method="DOP853", rtol=1e-9, atol=None):
+    """Reference path: ``scipy.integrate.solve_ivp`` on the same compiled right-hand side.
+
+    Returns the ``OdeResult``. Slow (a Python call per evaluation); meant for short windows.
+    """
+    from scipy.integrate import solve_ivp
+
+    z = model.n_balls
+    nd = S.n_diag(z)
+    args = (model.P, model.BP, model.GN, model.GW, model.TL, nd)
+    if atol is None:
+        atol = S.default_atol(z) * 1e-3
+
+    def f(t, y):
+        return _rhs_only(t, y, *args)
+
+    return solve_ivp(f, (t0, t_end), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
