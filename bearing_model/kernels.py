@@ -57,21 +57,51 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
+# Eq. (2) coefficients are tabulated against ln(Wbar) (TABLE_N points, linear interpolation):
+# A = A0 Wbar^A1 is exp(linear in ln Wbar), so the interpolation error is (h X1)^2 / 8, below
+# 4e-6 relative for the fitted exponents; this replaces four exp() per contact evaluation.
+TABLE_N = 1024
+TABLE_LN_MIN = math.log(1e-8)
+TABLE_LN_MAX = math.log(1e-1)
+
+
+@njit(cache=True)
+def traction_table(TL):
+    """Tabulate (A, B, C, D) of Eq. (2) on a uniform ln(Wbar) grid, with the law's extrapolation
+    rule and scale (TL = traction.TractionLaw.to_array()). Returns a (TABLE_N, 4) array."""
+    tab = np.empty((TABLE_N, 4))
+    dln = (TABLE_LN_MAX - TABLE_LN_MIN) / (TABLE_N - 1)
+    for i in range(TABLE_N):
+        w = math.exp(TABLE_LN_MIN + i * dln)
+        if TL[11] == 0.0:  # clamp to the calibrated range
+            if w < TL[9]:
+                w = TL[9]
+            elif w > TL[10]:
+                w = TL[10]
+        lw = math.log(w)
+        tab[i, 0] = TL[12] * TL[0] * math.exp(TL[1] * lw)
+        tab[i, 1] = TL[12] * TL[2] * math.exp(TL[3] * lw)
+        tab[i, 2] = TL[4] * math.exp(TL[5] * lw)
+        tab[i, 3] = TL[12] * TL[6] * math.exp(TL[7] * lw)
+    return tab
+
+
 @njit(cache=True, fastmath=_FM)
-def _traction_coeffs(Q, wbar_scale, TL):
+def _traction_coeffs(Q, wbar_scale, TAB):
     """Eq. (2): A, B, C, D at load Q [N] for a contact with E* R^2 = wbar_scale [N]."""
-    w = Q / wbar_scale
-    if TL[11] < 0.5:  # clamp to the calibrated range
-        if w < TL[9]:
-            w = TL[9]
-        elif w > TL[10]:
-            w = TL[10]
-    lw = math.log(max(w, 1e-30))
-    A = TL[0] * math.exp(TL[1] * lw)
-    B = TL[2] * math.exp(TL[3] * lw)
-    C = TL[4] * math.exp(TL[5] * lw)
-    D = TL[6] * math.exp(TL[7] * lw)
-    return A, B, C, D
+    u = (math.log(Q / wbar_scale) - TABLE_LN_MIN) * ((TABLE_N - 1) / (TABLE_LN_MAX - TABLE_LN_MIN))
+    if u <= 0.0:
+        i = 0
+        f = 0.0
+    elif u >= TABLE_N - 1:
+        i = TABLE_N - 2
+        f = 1.0
+    else:
+        i = int(u)
+        f = u - i
+    g = 1.0 - f
+    return (g * TAB[i, 0] + f * TAB[i + 1, 0], g * TAB[i, 1] + f * TAB[i + 1, 1],
+            g * TAB[i, 2] + f * TAB[i + 1, 2], g * TAB[i, 3] + f * TAB[i + 1, 3])
 
 
 @njit(cache=True, fastmath=_FM)
@@ -83,7 +113,7 @@ def _race_contact(
     # circumferential unit vector at the ball (rolling direction, minor axis xi)
     tx, ty, tz,
     # contact constants
-    K, acoef, bcoef, Rd, Rx, wbar, zeta, mu_scale, rr_alpha, slip_reg, n_strips, GN, GW, TL,
+    K, Kc3, acoef, bcoef, Rd, Rx, wbar, zeta, mu_scale, rr_alpha, slip_reg, n_strips, GN, GW, TL,
     out,
 ):
     """One ball-race contact. Adds the force/moment on the ball to out[0:6] and on the race
@@ -132,7 +162,8 @@ def _race_contact(
     ex /= en
     ey /= en
     ez /= en
-    q13 = Q ** (1.0 / 3.0) if Q > 0.0 else 0.0
+    # contact size from the elastic load: (K delta^1.5)^(1/3) = K^(1/3) sqrt(delta)
+    q13 = Kc3 * sq
     a = acoef * q13
     mbx = 0.0
     mby = 0.0
@@ -225,7 +256,7 @@ def _race_contact(
             b = bcoef * q13
             FR = 0.1875 * rr_alpha * (b / Rx) * Q
             wrel = (wbx - Wx) * ex + (wby - Wy) * ey + (wbz - Wz) * ez
-            M = -FR * Rb * math.tanh(wrel / 1.0)
+            M = -FR * Rb * wrel / math.sqrt(wrel * wrel + 1.0)  # regularised sign, 1 rad/s
             mbx += M * ex
             mby += M * ey
             mbz += M * ez
@@ -384,7 +415,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
             gx, gy, gz, P[S.P_R_GI], Ox, Oy, Oz, vOx, vOy, vOz, Wix, Wiy, Wiz,
             ttx, -sa + tty, ca + ttz,
-            P[S.P_K_I], P[S.P_ACOEF_I], P[S.P_BCOEF_I], P[S.P_RD_I], P[S.P_RX_I], P[S.P_WBAR_I],
+            P[S.P_K_I], P[S.P_KC3_I], P[S.P_ACOEF_I], P[S.P_BCOEF_I], P[S.P_RD_I], P[S.P_RX_I], P[S.P_WBAR_I],
             P[S.P_ZETA_RACE], P[S.P_MU_SCALE], P[S.P_RR_ALPHA], P[S.P_SLIP_REG], nst, GN, GW, TL, out)
         fbx += out[0]
         fby += out[1]
@@ -418,7 +449,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
             gxo, gr * cao, gr * sao, P[S.P_R_GO], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
             0.0, -sao, cao,
-            P[S.P_K_O], P[S.P_ACOEF_O], P[S.P_BCOEF_O], P[S.P_RD_O], P[S.P_RX_O], P[S.P_WBAR_O],
+            P[S.P_K_O], P[S.P_KC3_O], P[S.P_ACOEF_O], P[S.P_BCOEF_O], P[S.P_RD_O], P[S.P_RX_O], P[S.P_WBAR_O],
             P[S.P_ZETA_RACE], P[S.P_MU_SCALE], P[S.P_RR_ALPHA], P[S.P_SLIP_REG], nst, GN, GW, TL, out)
         fbx += out[0]
         fby += out[1]

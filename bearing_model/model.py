@@ -17,6 +17,7 @@ from . import state as S
 from .hertz import ball_pocket_constants, ball_race_constants, effective_modulus
 from .parameters import BearingSpec, OperatingPoint
 from .thermal import at_operating_temperature
+from .kernels import traction_table
 from .traction import TractionLaw, default_traction_law
 
 __all__ = ["Model", "assemble", "cage_mass_properties", "gauss_strips"]
@@ -58,7 +59,7 @@ class Model:
     BP: np.ndarray             #: per-ball radius, mass, inertia (Z, 3)
     GN: np.ndarray             #: Gauss points along the major axis
     GW: np.ndarray             #: load share per Gauss point
-    TL: np.ndarray             #: traction law array (traction.TractionLaw.to_array)
+    TL: np.ndarray             #: Eq. (2) coefficient table (kernels.traction_table)
     law: TractionLaw
 
     @property
@@ -101,7 +102,7 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     if law is None:
         law = default_traction_law()
     law = law.replace(extrapolation=tr.extrapolation)
-    TL = np.asarray(law.to_array(), dtype=np.float64)
+    TL = traction_table(np.asarray(law.to_array(), dtype=np.float64))
     # Eq. (2) is dimensionless: each bearing contact uses its own E* R^2 with R = 1/Sum_rho,
     # the same definition as the tribometer's equivalent radius (traction module).
     # The law's Wbar interval is kept as calibrated.
@@ -126,6 +127,8 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     put("r_go", g.f_outer * dw)
     put("K_i", ci.K)
     put("K_o", co.K)
+    put("Kc3_i", ci.K ** (1.0 / 3.0))
+    put("Kc3_o", co.K ** (1.0 / 3.0))
     put("acoef_i", ci.a_coef)
     put("bcoef_i", ci.b_coef)
     put("acoef_o", co.a_coef)
@@ -137,7 +140,7 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     put("wbar_i", e_rb / ci.Sum_rho ** 2)
     put("wbar_o", e_rb / co.Sum_rho ** 2)
     put("zeta_race", mo.race_contact_damping_ratio)
-    put("mu_scale", tr.scale * law.scale)
+    put("mu_scale", tr.scale)  # law.scale is inside the table
     put("rr_alpha", tr.rolling_resistance)
     put("slip_reg", tr.slip_regularization)
     put("n_strips", tr.strips)

@@ -64,7 +64,7 @@ _P_NAMES = [
     # grooves
     "x_ci", "R_ci", "r_gi",            # inner groove centre axial offset, radius; groove radius [m]
     "R_co", "r_go",                    # outer groove centre radius; groove radius [m]
-    "K_i", "K_o", "acoef_i", "bcoef_i", "acoef_o", "bcoef_o",  # Hertz Q = K d^1.5, a = ac Q^1/3
+    "K_i", "K_o", "Kc3_i", "Kc3_o", "acoef_i", "bcoef_i", "acoef_o", "bcoef_o",  # Hertz Q = K d^1.5, a = ac Q^1/3
     "Rd_i", "Rd_o",                    # radius of the deformed contact surface along the major axis [m]
     "Rx_i", "Rx_o",                    # effective radius in the rolling direction [m]
     "wbar_i", "wbar_o",                # E* R_eq^2 of each race contact for Eq. (2) [N]
