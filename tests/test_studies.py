@@ -371,3 +371,29 @@ def test_design_study_matches_the_example_file():
     api_pts = design_study(run={"duration": 0.3, "save_series": True}).points()
     assert len(file_pts) == len(api_pts) == 216
     assert [p.params for p in file_pts] == [p.params for p in api_pts]
+
+
+def test_study_command_exit_codes_and_figures(tmp_path, capsys):
+    from bearing_model.studies.command import main
+
+    f = tmp_path / "s.toml"
+    f.write_text(textwrap.dedent("""
+        [study]
+        name = "cli"
+        model = "surrogate"
+        [run]
+        duration = 0.05
+        [[vary]]
+        kind = "list"
+        "operating.axial_load" = [100.0, 200.0, 400.0]
+        "surrogate.fail" = [false, false, true]
+        """))
+    code = main([str(f), str(tmp_path / "o"), "--workers", "1", "--no-progress",
+                 "--plot", "sigma_v:operating.axial_load"])
+    out = capsys.readouterr().out
+    assert code == 1 and "2/3 points done (3 run now)" in out and "p00002 failed: RuntimeError" in out
+    assert (tmp_path / "o" / "sigma_v_vs_operating.axial_load.png").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[study]\nname = "b"\n[[vary]]\nkind = "grid"\n"operating.axial_load" = [-1.0]\n')
+    assert main([str(bad), str(tmp_path / "b"), "--no-progress"]) == 2
+    assert "point p00000 (operating.axial_load=-1.0)" in capsys.readouterr().err

@@ -18,6 +18,8 @@ module              responsibility
                     ``summary.json`` + ``result.npz``, ``summary.csv`` + ``summary.units.json``
 ``figures``         any output against any parameter; the design-plane map (Agg)
 ``design``          :func:`design_question`: radial clearance x gap ratio over a load envelope
+``command``         the ``bearing-sim study`` subcommand (:func:`~.command.add_arguments`,
+                    :func:`~.command.cli_study`)
 ``_worker``         worker side: one-thread limits, warm-up once per process, the point task
 ``_dask``           Dask worker plugin (imported only with a scheduler)
 ==================  ==========================================================================

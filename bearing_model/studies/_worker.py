@@ -84,6 +84,7 @@ def run_task(model_name: str, point_id: str, params: Mapping[str, Any]) -> dict[
         except Exception:  # noqa: BLE001 - reported with the point below
             pass
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     out: dict[str, Any] = {"id": point_id, "worker": {
         "host": socket.gethostname(), "pid": os.getpid(), "numba_threads": numba_threads(),
         "warm_calls": _WARM_CALLS, "env": {k: os.environ.get(k) for k in THREAD_ENV}}}
@@ -96,4 +97,5 @@ def run_task(model_name: str, point_id: str, params: Mapping[str, Any]) -> dict[
         out.update(status="failed", summary=None, result=None, error=f"{type(e).__name__}: {e}",
                    traceback=traceback.format_exc())
     out["elapsed"] = time.perf_counter() - t0
+    out["worker"]["cpu_time"] = time.thread_time() - c0  # CPU seconds of this point's thread
     return out

@@ -320,14 +320,17 @@ class BearingPointModel(PointModel):
         return run_point(params)
 
     def warm(self) -> None:
-        """A very short run compiles (or loads from cache) the numba kernels."""
+        """A short run and its summary: compiles (or loads from numba's cache) every kernel and
+        imports everything a point uses, so the first point of a worker costs what the others do."""
         from .. import simulate as sim
 
         warm = getattr(sim, "warm_up", None)
         if callable(warm):
             warm()
             return
-        sim.simulate(BearingSpec(), OperatingPoint(), 2.0e-5)
+        from ..stability import summarize
+
+        summarize(sim.simulate(BearingSpec(), OperatingPoint(), 2.0e-3))
 
 
 class SurrogatePointModel(PointModel):
