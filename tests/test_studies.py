@@ -368,7 +368,7 @@ def test_design_cells_with_a_failed_point_are_not_ranked(tmp_path):
 
 def test_design_study_matches_the_example_file():
     file_pts = Study.from_toml(EXAMPLES / "design_envelope.toml").points()
-    api_pts = design_study(run={"duration": 0.3, "save_series": True}).points()
+    api_pts = design_study(run={"duration": 0.3, "output_interval": 1e-4, "save_series": True}).points()
     assert len(file_pts) == len(api_pts) == 216
     assert [p.params for p in file_pts] == [p.params for p in api_pts]
 

@@ -53,7 +53,7 @@ def design_study(radial_clearances: Sequence[float] = DEFAULT_CLEARANCES,
     b = {"operating.shaft_speed_rpm": 20000.0, "cage.guide_clearance": 0.40e-3,
          "cage.gap_ratio_holds": "guide_clearance"}
     b.update(base or {})
-    return Study(name=name, model=model, base=b, run=dict(run or {"duration": 0.2}),
+    return Study(name=name, model=model, base=b, run=dict(run or {"duration": 0.3, "output_interval": 1e-4}),
                  description="design plane (radial clearance x gap ratio) over a load envelope",
                  variations=(Grid({"geometry.radial_clearance": list(radial_clearances),
                                    "cage.gap_ratio": list(gap_ratios)}),
