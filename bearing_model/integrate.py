@@ -1,6 +1,7 @@
 """Time integration: a compiled Dormand-Prince 5(4) integrator and a scipy reference path.
 
-:func:`dopri_run` is the fast path: the whole step loop (stages, error control, dense output,
+:func:`verlet_run` is the fast path (adaptive velocity Verlet, second order, two
+evaluations per step, error-controlled) and :func:`dopri_run` the accurate one: the whole step loop (stages, error control, dense output,
 divergence checks) runs inside numba, calling :func:`bearing_model.kernels.rhs` directly, so
 there is no Python overhead per step. It is the classical RK5(4)7M pair of Dormand & Prince
 (J. Comput. Appl. Math. 6, 1980) with first-same-as-last, a PI step-size controller
@@ -174,6 +175,137 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
             rejected += 1
             fac = max(0.2, 0.9 * err ** (-0.2))
             h *= fac
+    return t, y, h, n_out, status, steps, rejected, n_rhs
+
+
+@njit(cache=True)
+def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
+               t_next_out, dt_out, Y_out, D_out, T_out, max_steps, partner):
+    """Adaptive velocity-Verlet (Stoermer-Verlet with a Heun corrector for velocity-dependent
+    forces), second order, the same calling convention as :func:`dopri_run`.
+
+    Positions q with a velocity partner v (``state.position_partners``):
+    q1 = q + h v + h^2/2 a(y0); every velocity-like state (velocities, spin rates, energy
+    accounts) is predicted by Euler and corrected by the trapezoidal rule with the
+    derivative at the predicted state: v1 = v + h/2 (a0 + a1) (Hairer, Lubich & Wanner,
+    Geometric Numerical Integration, Sec. I.1.4 and XIII.1). Error estimate: the difference
+    to the trapezoidal position update, h^2/4 |a1 - a0|, and to the Euler velocity,
+    h/2 |a1 - a0|, in the same scaled RMS norm as dopri_run. Two right-hand-side
+    evaluations per step (predicted and accepted state). Its stability interval on the
+    imaginary axis is h |lambda| < 2 (1 per evaluation), against about 0.55 per evaluation
+    for Dormand-Prince: that is what makes it faster on the ~50 kHz contact modes, which
+    bound the step of any explicit method here (|lambda|max = 3.3e5 1/s at the reference
+    case). Measured against a tight DOP853 reference: see benchmarks/bench_engine.py.
+    """
+    n = y0.shape[0]
+    nd = D_out.shape[1]
+    y = y0.copy()
+    t = t0
+    h = min(h0, h_max)
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    yp = np.empty(n)
+    y1 = np.empty(n)
+    yo = np.empty(n)
+    dtmp = np.empty(nd)
+    ftmp = np.empty(n)
+    rhs(t, y, P, BP, GN, GW, TL, f0, dtmp, False)
+    n_rhs = 1
+    n_out = 0
+    n_max_out = Y_out.shape[0]
+    status = 0
+    steps = 0
+    rejected = 0
+    err_old = 1e-4
+    while n_out < n_max_out and t_next_out <= t + 1e-15:
+        Y_out[n_out, :] = y
+        rhs(t, y, P, BP, GN, GW, TL, ftmp, dtmp, True)
+        D_out[n_out, :] = dtmp
+        T_out[n_out] = t
+        n_out += 1
+        t_next_out += dt_out
+    while t < t_end - 1e-15:
+        if steps >= max_steps:
+            status = 4
+            break
+        if h < h_min:
+            status = 3
+            break
+        last = False
+        if t + h >= t_end:
+            h = t_end - t
+            last = True
+        hh = 0.5 * h * h
+        for i in range(n):
+            k = partner[i]
+            if k >= 0:
+                yp[i] = y[i] + h * f0[i] + hh * f0[k]
+            else:
+                yp[i] = y[i] + h * f0[i]
+        pen = rhs(t + h, yp, P, BP, GN, GW, TL, f1, dtmp, False)
+        n_rhs += 1
+        acc = 0.0
+        finite = True
+        for i in range(n):
+            k = partner[i]
+            if k >= 0:
+                y1[i] = yp[i]
+                e = 0.5 * hh * (f1[k] - f0[k])
+            elif k == -2:
+                y1[i] = yp[i]
+                e = 0.0
+            else:
+                y1[i] = y[i] + 0.5 * h * (f0[i] + f1[i])
+                e = 0.5 * h * (f1[i] - f0[i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(y1[i]))
+            r = e / sc
+            acc += r * r
+            if not math.isfinite(y1[i]):
+                finite = False
+        err = math.sqrt(acc / n)
+        if not finite or not math.isfinite(err):
+            if h <= 4.0 * h_min:
+                status = 1
+                break
+            h *= 0.25
+            rejected += 1
+            continue
+        if err <= 1.0:
+            if pen > 1.0:
+                status = 2
+                break
+            rhs(t + h, y1, P, BP, GN, GW, TL, f1, dtmp, False)
+            n_rhs += 1
+            t1 = t + h
+            while n_out < n_max_out and t_next_out <= t1 + 1e-15:
+                th = (t_next_out - t) / h
+                h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+                h10 = th * (1.0 - th) * (1.0 - th)
+                h01 = th * th * (3.0 - 2.0 * th)
+                h11 = th * th * (th - 1.0)
+                for i in range(n):
+                    yo[i] = h00 * y[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+                Y_out[n_out, :] = yo
+                rhs(t_next_out, yo, P, BP, GN, GW, TL, ftmp, dtmp, True)
+                n_rhs += 1
+                D_out[n_out, :] = dtmp
+                T_out[n_out] = t_next_out
+                n_out += 1
+                t_next_out += dt_out
+            t = t1
+            for i in range(n):
+                y[i] = y1[i]
+                f0[i] = f1[i]
+            steps += 1
+            # second-order pair: exponent 1/2 (error ~ h^2 of the embedded first-order part)
+            fac = 0.9 * err ** (-0.35) * err_old ** 0.1 if err > 1e-10 else 2.0
+            fac = min(2.0, max(0.3, fac))
+            err_old = max(err, 1e-4)
+            if not last:
+                h = min(h * fac, h_max)
+        else:
+            rejected += 1
+            h *= max(0.3, 0.9 * err ** (-0.5))
     return t, y, h, n_out, status, steps, rejected, n_rhs
 
 

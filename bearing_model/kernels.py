@@ -366,6 +366,8 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
     g = P[S.P_G]
     Rp = P[S.P_R_POCKET]
     rpc = P[S.P_R_POCKET_C]
+    cos_c = math.cos(cphi)
+    sin_c = math.sin(cphi)
     for j in range(Z):
         b = S.NB * j
         bx = y[b + S.BX]
@@ -463,10 +465,10 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
         if do_ > pen_max:
             pen_max = do_
         # ---------------- ball-pocket contact (Sec. 3.2.1-3.2.2) -------------------------
-        phj = cphi + 2.0 * math.pi * j / Z
+        # pocket j at cage angle phi + 2 pi j / Z (angle-sum identities: no trig per ball)
         erx0 = 0.0
-        ery0 = math.cos(phj)
-        erz0 = math.sin(phj)
+        ery0 = cos_c * BP[j, S.BP_COS] - sin_c * BP[j, S.BP_SIN]
+        erz0 = sin_c * BP[j, S.BP_COS] + cos_c * BP[j, S.BP_SIN]
         tcx, tcy, tcz = _cross(0.0, cty, ctz, erx0, ery0, erz0)
         erx = erx0 + tcx
         ery = ery0 + tcy
@@ -662,8 +664,8 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
     # cage imbalance: rotating force m e w^2 in the direction of the cage angle
     if P[S.P_CAGE_IMBALANCE] > 0.0:
         fi = mc * P[S.P_CAGE_IMBALANCE] * cwx * cwx
-        cF1 += fi * math.cos(cphi)
-        cF2 += fi * math.sin(cphi)
+        cF1 += fi * cos_c
+        cF2 += fi * sin_c
     cF1 -= mc * g
     pe += mc * g * cy_
     # ---------------- cage equations of motion (Eq. 5, small tilts, I_y = I_z) ------------

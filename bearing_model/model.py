@@ -56,7 +56,7 @@ class Model:
 
     spec: BearingSpec          #: the spec at operating temperature
     P: np.ndarray              #: packed scalar parameters (state.P)
-    BP: np.ndarray             #: per-ball radius, mass, inertia (Z, 3)
+    BP: np.ndarray             #: per-ball radius, mass, inertia, pocket cos/sin (Z, 5)
     GN: np.ndarray             #: Gauss points along the major axis
     GW: np.ndarray             #: load share per Gauss point
     TL: np.ndarray             #: Eq. (2) coefficient table (kernels.traction_table)
@@ -189,5 +189,7 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
         BP[j, S.BP_R] = 0.5 * d
         BP[j, S.BP_M] = mb
         BP[j, S.BP_J] = 0.1 * mb * d * d
+        BP[j, S.BP_COS] = math.cos(2.0 * math.pi * j / z)
+        BP[j, S.BP_SIN] = math.sin(2.0 * math.pi * j / z)
     GN, GW = gauss_strips(tr.strips)
     return Model(spec=hot, P=P, BP=BP, GN=GN, GW=GW, TL=TL, law=law)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import state as S
-from .integrate import STATUS_MESSAGES, diagnostics, dopri_run, scipy_run
+from .integrate import STATUS_MESSAGES, diagnostics, dopri_run, scipy_run, verlet_run
 from .model import Model, assemble
 from .parameters import BearingSpec, OperatingPoint, check_range
 from .results import Result
@@ -44,8 +44,9 @@ class SimulationSettings:
         min_step: the run stops (status 3) if the controller asks for less [s].
         output_interval: spacing of the recorded outputs [s].
         metric_window: window of the running stability measures (Simulator) [s].
-        integrator: "dopri" (compiled, the fast path) or a ``solve_ivp`` method name
-            ("DOP853", "RK45", "Radau", ...; the reference path).
+        integrator: "verlet" (compiled adaptive velocity Verlet, second order: the fast
+            path), "dopri" (compiled Dormand-Prince 5(4): the accurate path) or a
+            ``solve_ivp`` method name ("DOP853", "RK45", "Radau", ...: the reference path).
     """
 
     rtol: float = 1e-6
@@ -56,7 +57,7 @@ class SimulationSettings:
     min_step: float = 1e-11
     output_interval: float = 2e-5
     metric_window: float = 0.02
-    integrator: str = "dopri"
+    integrator: str = "verlet"
 
     def __post_init__(self) -> None:
         check_range("settings.rtol", self.rtol, 1e-13, 1e-2)
@@ -67,8 +68,8 @@ class SimulationSettings:
         check_range("settings.min_step", self.min_step, 1e-16, self.max_step, unit="s")
         check_range("settings.output_interval", self.output_interval, 1e-7, 1.0, unit="s")
         check_range("settings.metric_window", self.metric_window, self.output_interval * 10, 100.0, unit="s")
-        if self.integrator not in ("dopri", "DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"):
-            raise ValueError(f"settings.integrator = {self.integrator!r}; allowed 'dopri' or a solve_ivp "
+        if self.integrator not in ("dopri", "verlet", "DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA"):
+            raise ValueError(f"settings.integrator = {self.integrator!r}; allowed 'verlet', 'dopri' or a solve_ivp "
                              f"method (DOP853, RK45, RK23, Radau, BDF, LSODA)")
 
     def atol(self, z: int) -> np.ndarray:
@@ -310,6 +311,7 @@ class Simulator:
         self.z = self.model.n_balls
         self._nd = S.n_diag(self.z)
         self._atol = self.settings.atol(self.z)
+        self._partner = S.position_partners(self.z)
         self.keep_history = keep_history
         self.t = 0.0
         self.h = 1e-7
@@ -416,16 +418,22 @@ class Simulator:
         To = np.empty(n_cap)
         t0w = time.perf_counter()
         m = self.model
-        if s.integrator == "dopri":
-            t, y, h, n_out, status, steps, rej, nrhs = dopri_run(
-                self.t, self.y, t_end, self.h, s.max_step, s.min_step, s.rtol, self._atol,
-                m.P, m.BP, m.GN, m.GW, m.TL, self._next_out, dt_out, Yo, Do, To, 50_000_000)
+        if s.integrator in ("dopri", "verlet"):
+            if s.integrator == "dopri":
+                t, y, h, n_out, status, steps, rej, nrhs = dopri_run(
+                    self.t, self.y, t_end, self.h, s.max_step, s.min_step, s.rtol, self._atol,
+                    m.P, m.BP, m.GN, m.GW, m.TL, self._next_out, dt_out, Yo, Do, To, 50_000_000)
+            else:
+                t, y, h, n_out, status, steps, rej, nrhs = verlet_run(
+                    self.t, self.y, t_end, self.h, s.max_step, s.min_step, s.rtol, self._atol,
+                    m.P, m.BP, m.GN, m.GW, m.TL, self._next_out, dt_out, Yo, Do, To, 50_000_000,
+                    self._partner)
             self.n_steps += steps
             self.n_rejected += rej
             self.n_rhs += nrhs
         else:
             t_eval = self._next_out + dt_out * np.arange(n_cap)
-            t_eval = t_eval[t_eval <= t_end + 1e-15]
+            t_eval = np.clip(t_eval[t_eval <= t_end + 1e-15], self.t, t_end)
             sol = scipy_run(m, self.y, self.t, t_end, t_eval, method=s.integrator, rtol=s.rtol,
                             atol=self._atol)
             n_out = sol.t.size

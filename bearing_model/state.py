@@ -92,8 +92,8 @@ NP = len(_P_NAMES)
 globals().update({f"P_{name.upper()}": i for name, i in P.items()})
 
 # per-ball parameter table BP[j, :]
-BP_R, BP_M, BP_J = range(3)
-NBP = 3
+BP_R, BP_M, BP_J, BP_COS, BP_SIN = range(5)  # radius, mass, inertia, cos/sin of 2 pi j / Z
+NBP = 5
 
 # --- diagnostics written at output times -----------------------------------------------
 # scalars first, then per-ball blocks of Z each
@@ -147,3 +147,22 @@ def default_atol(z: int, pos: float = 1e-9, vel: float = 1e-5, rate: float = 1e-
     e = energy0(z)
     a[e:e + NE] = 1e30  # accounts, not dynamics
     return a
+
+
+def position_partners(z: int) -> np.ndarray:
+    """For each state: the index of the state that is its time derivative when it is a
+    position whose rate is itself a state (ball and cage positions and angles, ring position
+    and tilts), -2 for a position whose rate is not a state (the ring spin angle), and -1 for
+    velocity-like states (velocities, angular velocities, energy accounts)."""
+    p = np.full(n_state(z), -1, dtype=np.int64)
+    for j in range(z):
+        b = NB * j
+        p[b + BX], p[b + BY], p[b + BZ] = b + BVX, b + BVY, b + BVZ
+    c = cage0(z)
+    for q, v in ((CX, CVX), (CY, CVY), (CZ, CVZ), (CPHI, CWX), (CTY, CWY), (CTZ, CWZ)):
+        p[c + q] = c + v
+    r = ring0(z)
+    for q, v in ((RX, RVX), (RY, RVY), (RZ, RVZ), (RTY, RWY), (RTZ, RWZ)):
+        p[r + q] = r + v
+    p[r + RPHI] = -2
+    return p

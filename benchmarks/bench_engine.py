@@ -2,10 +2,11 @@
 Fa 2000 N, Fr 800 N, 10 balls and the cage, full DOF and full physics).
 
 Prints, all measured in this one run on one core:
-  * wall seconds per simulated second of the compiled Dormand-Prince path (after warm-up);
-  * the speed ratio against the scipy ``solve_ivp`` reference path on the same right-hand
-    side and the same tolerances, on a short window, and the accuracy of the fast path
-    against a tight scipy DOP853 solution on that window;
+  * wall seconds per simulated second of the fast path (compiled adaptive velocity Verlet,
+    the default) after warm-up;
+  * the speed ratio against the scipy ``solve_ivp`` reference path (RK45, same right-hand
+    side, same tolerances) and against the compiled Dormand-Prince path, on a short window,
+    and the accuracy of both compiled paths against a tight scipy DOP853 solution there;
   * peak resident memory of a run of ``--duration`` simulated seconds with outputs every
     ``--output-interval`` seconds;
   * where the time goes: steps per simulated second, right-hand-side evaluations per step,
@@ -57,9 +58,11 @@ def main() -> None:
 
     # warm-up (JIT compile or cache load) outside the timings
     t0 = time.perf_counter()
-    sim = Simulator(spec, op, settings=settings)
-    sim.initialize()
-    sim.advance(1e-4)
+    for integ in ("verlet", "dopri"):
+        sim = Simulator(spec, op, settings=SimulationSettings(output_interval=args.output_interval,
+                                                              integrator=integ))
+        sim.initialize()
+        sim.advance(1e-4)
     print(f"warm-up (compile or cache load, static start): {time.perf_counter() - t0:.2f} s")
 
     # --- timed run -----------------------------------------------------------------------
@@ -98,7 +101,8 @@ def main() -> None:
     t_a = base.t
     runs = {}
     for label, s in (
-        ("dopri", settings),
+        ("verlet", settings),
+        ("dopri", SimulationSettings(output_interval=args.output_interval, integrator="dopri")),
         ("scipy RK45", SimulationSettings(output_interval=args.output_interval, integrator="RK45")),
         ("scipy DOP853 tight", SimulationSettings(output_interval=args.output_interval, integrator="DOP853",
                                                   rtol=1e-10, atol_position=1e-12, atol_velocity=1e-8,
@@ -111,18 +115,20 @@ def main() -> None:
         r.advance(t_a + args.window)
         runs[label] = (time.perf_counter() - t0, r.result())
     ref = runs["scipy DOP853 tight"][1]
-    fast = runs["dopri"][1]
-    n = min(ref.t.size, fast.t.size)
-    dq = np.max(np.abs(fast["Qi"][:n] - ref["Qi"][:n])) / np.max(ref["Qi"][:n])
-    dc = np.max(np.hypot(fast["cage_y"][:n] - ref["cage_y"][:n], fast["cage_z"][:n] - ref["cage_z"][:n]))
-    dp = np.max(np.abs(fast["pocket_force"][:n] - ref["pocket_force"][:n]))
-    print(f"accuracy of dopri (default tolerances) against scipy DOP853 rtol 1e-10 over {args.window * 1e3:g} ms: "
-          f"max |dQi|/max Qi = {dq:.2e}, cage centre {dc * 1e9:.2f} nm, pocket force {dp:.3f} N "
-          f"(max {ref['pocket_force'][:n].max():.2f} N)")
-    ratio = runs["scipy RK45"][0] / runs["dopri"][0]
-    print(f"window wall times: dopri {runs['dopri'][0]:.3f} s, scipy RK45 same tolerances "
-          f"{runs['scipy RK45'][0]:.3f} s, scipy DOP853 tight {runs['scipy DOP853 tight'][0]:.3f} s")
-    print(f"speed ratio dopri vs scipy RK45 (same RHS, same tolerances): {ratio:.1f}x")
+    for label in ("verlet", "dopri", "scipy RK45"):
+        fast = runs[label][1]
+        n = min(ref.t.size, fast.t.size)
+        dq = np.max(np.abs(fast["Qi"][:n] - ref["Qi"][:n])) / np.max(ref["Qi"][:n])
+        dc = np.max(np.hypot(fast["cage_y"][:n] - ref["cage_y"][:n], fast["cage_z"][:n] - ref["cage_z"][:n]))
+        dp = np.max(np.abs(fast["pocket_force"][:n] - ref["pocket_force"][:n]))
+        dw = np.max(np.abs(fast["cage_speed"][:n] - ref["cage_speed"][:n]))
+        print(f"accuracy of {label:10s} (default tolerances) against scipy DOP853 rtol 1e-10 over "
+              f"{args.window * 1e3:g} ms: max|dQi|/max Qi {dq:.1e}, cage centre {dc * 1e9:.1f} nm, "
+              f"pocket force {dp:.3f} N (max {ref['pocket_force'][:n].max():.2f} N), cage speed {dw:.1e} rad/s")
+    ratio = runs["scipy RK45"][0] / runs["verlet"][0]
+    print("window wall times: " + ", ".join(f"{k} {v[0]:.3f} s" for k, v in runs.items()))
+    print(f"speed ratio verlet vs scipy RK45 (same RHS, same tolerances): {ratio:.1f}x; "
+          f"verlet vs compiled dopri: {runs['dopri'][0] / runs['verlet'][0]:.1f}x")
     print(f"HEADLINE: {per_s:.2f} s wall per simulated second (target <= 2), {ratio:.0f}x faster than the "
           f"scipy path, peak {rss_mb:.0f} MiB")
 
