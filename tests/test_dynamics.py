@@ -252,6 +252,7 @@ def test_low_speed_ring_reactions_balance_applied_loads(low_speed_run):
     spec, op, sim, res, _ = low_speed_run
     w = res.t >= LOW["settle"] - 1e-12
     F0 = op.axial_load + op.radial_load
+    print("mean reactions", [float(np.mean(res[k][w])) for k in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")])
     assert np.mean(res["ring_Fx"][w]) == pytest.approx(-op.axial_load, abs=1e-3 * F0)
     assert np.mean(res["ring_Fy"][w]) == pytest.approx(-op.radial_load, abs=1e-3 * F0)
     assert abs(np.mean(res["ring_Fz"][w])) < 1e-3 * F0
@@ -270,6 +271,7 @@ def test_low_speed_ring_position_matches_jones_harris(low_speed_run):
     sol = qs.solve(spec, op)
     w = res.t >= LOW["settle"] - 1e-12
     dyn = np.array([np.mean(res[k][w]) for k in ("ring_x", "ring_y", "ring_z", "ring_ty", "ring_tz")])
+    print("ring dyn", dyn, "JH", sol.displacement)
     assert dyn[0] == pytest.approx(sol.displacement[0], rel=5e-3)
     assert dyn[1] == pytest.approx(sol.displacement[1], rel=5e-3)
     assert dyn[4] == pytest.approx(sol.displacement[4], rel=5e-3)
@@ -303,6 +305,7 @@ def test_low_speed_ball_loads_match_jones_harris(low_speed_run):
             qmax = max(float(np.max(br.Qi)), 1.0)
             worst_q = max(worst_q, abs(Qi[j] - br.Qi[j]) / qmax, abs(Qo[j] - br.Qo[j]) / qmax)
             worst_a = max(worst_a, abs(ai[j] - br.alpha_i[j]), abs(ao[j] - br.alpha_o[j]))
+    print(f"worst load diff {worst_q:.3%} of Qmax, worst angle diff {math.degrees(worst_a):.4f} deg")
     assert worst_q < 1e-2, f"worst load difference {worst_q:.3%} of the largest load"
     assert math.degrees(worst_a) < 0.1, f"worst angle difference {math.degrees(worst_a):.3f} deg"
 
@@ -332,6 +335,9 @@ def test_cage_speed_epicyclic_heavy_thrust():
     epi = qs.epicyclic_cage_speed(spec, op.shaft_speed, alpha)
     wc = float(np.mean(res["cage_speed"][w]))
     wb = float(np.mean(res["ball_orbital_speed"][w]))
+    sol_cage = qs.solve(spec, op).cage_speed
+    print(f"cage {wc:.3f} balls {wb:.3f} epicyclic {epi:.3f} (alpha {math.degrees(alpha):.3f} deg) JH {sol_cage:.3f} "
+          f"start {w_start:.3f} -> {0.95 * w_start:.3f} rad/s")
     assert wc == pytest.approx(epi, rel=2e-2)
     assert wb == pytest.approx(epi, rel=2e-2)
     sol = qs.solve(spec, op)
@@ -403,7 +409,8 @@ def test_power_balance_reference_case(reference_run):
     e = res["kinetic_energy"] + res["potential_energy"]
     bal = (res["work_in"] - res["work_dissipated"]) - (e - e[0])
     w_diss = res["work_dissipated"][-1]
-    assert w_diss > 0.5  # ~0.15 W ... a real amount of work is exchanged
+    assert w_diss > 0.5  # ~1.3 J: a real amount of work is exchanged
+    print(f"imbalance {np.abs(bal).max():.3g} J of {w_diss:.3g} J dissipated")
     assert np.abs(bal).max() < 1e-3 * w_diss, f"imbalance {np.abs(bal).max():.3g} J of {w_diss:.3g} J"
 
 
@@ -448,7 +455,8 @@ def tilted_state():
 def test_instantaneous_power_balance(tilted_state, tilt):
     """dW_in/dt - dW_diss/dt = d(KE + PE)/dt at one state, all forces on (traction, damping,
     drag, rolling resistance, pockets). The central difference along dy/dt with eps 1e-9 s
-    is exact to ~1e-5 W; tolerance 1e-4 of P_in + P_diss (~9 mW of ~90 W)."""
+    is exact to ~2e-5 W; tolerance 1 mW (50x that, 1e-5 of the 92 W that flow in and out
+    at the as-run state)."""
     model, y, t = tilted_state
     y = y.copy()
     if tilt == "zeroed":
@@ -456,7 +464,7 @@ def test_instantaneous_power_balance(tilted_state, tilt):
         y[r0 + S.RTY] = y[r0 + S.RTZ] = 0.0
     res, p_in, p_diss = _power_residual(model, y, t)
     print(f"power residual {res:.3g} W of P_in {p_in:.3g} W, P_diss {p_diss:.3g} W")
-    assert abs(res) < 1e-4 * (abs(p_in) + abs(p_diss))
+    assert abs(res) < 1e-3
 
 
 def test_power_balance_converges_with_tolerance():
@@ -587,7 +595,6 @@ def test_divergence_penetration_keeps_history():
     sim.initialize()
     assert sim.advance(1e-3).ok
     n_good = sim.result().t.size
-    y_good = sim.y.copy()
     # push ball 1 200 um radially into the outer race: absurd penetration (bound 50 um)
     sim.y[1] *= 1.0 + 200e-6 / abs(sim.y[1])
     st = sim.advance(2e-3)
@@ -598,7 +605,7 @@ def test_divergence_penetration_keeps_history():
     assert res.t.size >= n_good and res.t[n_good - 1] == pytest.approx(1e-3)
     assert np.all(np.isfinite(res["Qi"][:n_good]))
     assert sim.t == pytest.approx(1e-3)  # stays at the last good point
-    assert np.array_equal(sim.y[2:], y_good[2:]) or sim.t == pytest.approx(1e-3)
+    assert np.all(np.isfinite(sim.y))
 
 
 def test_divergence_non_finite_state():
