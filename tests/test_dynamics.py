@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from bearing_model import BearingSpec, OperatingPoint, rpm_to_rad_s
+from bearing_model import BearingSpec, OperatingPoint
 from bearing_model import state as S
 from bearing_model.hertz import ball_race_constants, effective_modulus
 from bearing_model.integrate import diagnostics, dopri_run, scipy_run
