@@ -26,7 +26,8 @@ X1 = x_b, X2 = r_b - R_co relative to the outer groove centre; the deflections f
 them, so Jones' four unknowns per ball reduce to two. The ball is held at its azimuth by the
 cage: its axial and radial force balances are solved, the small tangential remainder (the
 normals lean out of the azimuth plane by ~ (ring displacement)/(radius) ~ 1e-3 rad) is the
-cage force ``cage_force``. Ball forces (Harris Vol. 2 Eq. 3.x, re-derived for these axes):
+cage force ``cage_force``. Ball forces (Jones' ball equilibrium, Harris & Kotzalas Vol. 2
+Ch. 3, re-derived for these axes; the sign of the friction terms is discussed below):
 
     axial:  Qi sin(ai) - Qo sin(ao) - (lambda_o M_g/Dw) cos(ao) + (lambda_i M_g/Dw) cos(ai) = 0
     radial: Qi cos(ai) - Qo cos(ao) + (lambda_o M_g/Dw) sin(ao) - (lambda_i M_g/Dw) sin(ai) + F_c = 0
@@ -69,6 +70,14 @@ equations are solved by ``scipy.optimize.root`` (MINPACK hybrd) on scaled unknow
 from the static solution (zero speed), with continuation in speed if the direct step fails.
 At zero speed (or with both inertia effects off) a ball that cannot touch both races
 (groove-centre distance below A_j) is unloaded and parked on the line of centres.
+
+Choices: the ball mass is rho pi Dw^3/6 with the assembly-temperature diameter (mass is
+conserved on cooling; the density is a 20 C value), J = m Dw^2/10 with the operating one.
+Each ball's Hertz constants use its own diameter (``ball_diameter_deviation``) against the
+fixed groove radii f Dw. Reference case: with ``tilt="free"`` and no applied moment the single
+ACBB pivots about its pressure centre (offset ~ (d_m/2) tan(alpha) ~ 9 mm from O), so Fr = 800 N
+tilts the ring by 3.7 mrad; with ``tilt="fixed"`` the ring carries M_z ~ 6.9 N m instead.
+Inner-race control fails at light load (the inner friction 2 M_g/Dw approaches Q_i).
 
 Not modelled here: outer-ring imperfections (waviness, defects, misalignment), ball-race
 traction beyond race control (the dynamic model has it), drag, gravity, the cage's mass.
@@ -612,9 +621,13 @@ def solve(spec: BearingSpec, op: OperatingPoint, race_control: str = "outer",
     F0 = op.axial_load + op.radial_load
     res = max(rn, br.ball_residual / F0)
     if not res < tol:
+        hint = ""
+        if race_control == "inner":
+            hint = ("; with inner-race control at light load the friction the inner contact must carry, "
+                    "2 M_g/Dw, approaches its normal load and no equilibrium may exist: try 'outer'")
         raise RuntimeError(f"quasistatic.solve: no equilibrium found (residual {res:.3g} > tol {tol:g}) "
                            f"at shaft speed {op.shaft_speed:g} rad/s, Fa {op.axial_load:g} N, "
-                           f"Fr {op.radial_load:g} N")
+                           f"Fr {op.radial_load:g} N{hint}")
     spin = np.stack([br.omega_m + br.omega_R * np.cos(br.beta), -br.omega_R * np.sin(br.beta),
                      np.zeros(m.Z)], axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
