@@ -28,6 +28,15 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "studies"
 
 
+@pytest.fixture(scope="module")
+def pool():
+    """One 2-worker pool shared by the tests that are not about the pool itself (spawns cost ~1 s)."""
+    from bearing_model.studies import LocalPool
+
+    with LocalPool(2, model="surrogate") as p:
+        yield p
+
+
 def surrogate_study(name="s", variations=None, base=None, **kw):
     return Study(name=name, model="surrogate", base=base or {}, run={"duration": 0.1},
                  variations=variations if variations is not None else
@@ -176,7 +185,9 @@ def test_example_study_files_validate(path):
 # ----------------------------------------------------------------------------- local pool
 def test_local_pool_runs_every_point_once_with_one_thread_and_one_warmup_per_worker(tmp_path):
     st = surrogate_study(base={"surrogate.cost": 0.15})
+    env_before = {k: os.environ.get(k) for k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
     res = run_study(st, tmp_path / "out", workers=2, progress=False)
+    assert {k: os.environ.get(k) for k in env_before} == env_before  # the driver's environment is restored
     assert set(res.statuses.values()) == {"done"} and len(res.ran) == 4
     pids = res.column("worker_pid")
     assert len(set(pids)) <= 2 and os.getpid() not in set(pids)
@@ -208,16 +219,12 @@ def test_local_pool_runs_every_point_once_with_one_thread_and_one_warmup_per_wor
     assert {e["status"] for e in man["points"].values()} == {"done"}
 
 
-def test_pool_restores_the_parent_thread_environment(tmp_path):
-    before = os.environ.get("OMP_NUM_THREADS")
-    run_study(surrogate_study(variations=()), tmp_path / "o", workers=1, progress=False)
-    assert os.environ.get("OMP_NUM_THREADS") == before
-
-
-def test_a_failing_point_is_recorded_and_the_others_run(tmp_path):
+def test_a_failing_point_is_recorded_and_the_others_run(tmp_path, capsys, pool):
     st = surrogate_study(variations=(Zipped({"operating.axial_load": [100.0, 200.0, 300.0],
                                              "surrogate.fail": [False, True, False]}),))
-    res = run_study(st, tmp_path / "out", workers=2, progress=False)
+    res = run_study(st, tmp_path / "out", runner=pool, progress=True)
+    bar = capsys.readouterr().err
+    assert "3/3 [" in bar and "failed=1" in bar and "pt/s]" in bar  # tqdm: count, elapsed<left, rate
     assert res.statuses == {"p00000": "done", "p00001": "failed", "p00002": "done"}
     man = res.manifest["points"]["p00001"]
     assert man["error"].startswith("RuntimeError: surrogate point asked to fail")
@@ -229,9 +236,9 @@ def test_a_failing_point_is_recorded_and_the_others_run(tmp_path):
     assert rows["p00001"]["error"].startswith("RuntimeError")
     assert rows["p00002"]["sigma_v"] != ""
     # resume does not rerun a recorded failure unless asked
-    again = run_study(st, tmp_path / "out", workers=1, progress=False)
+    again = run_study(st, tmp_path / "out", runner=pool, progress=False)
     assert again.ran == []
-    retry = run_study(st, tmp_path / "out", workers=1, progress=False, retry_failed=True)
+    retry = run_study(st, tmp_path / "out", runner=pool, progress=False, retry_failed=True)
     assert retry.ran == ["p00001"] and retry.statuses["p00001"] == "failed"
     assert retry.manifest["points"]["p00001"]["attempts"] == 2
 
@@ -276,18 +283,18 @@ def test_a_killed_study_resumes_and_runs_only_the_missing_points(tmp_path):
     assert len(res.manifest["runs"]) == 2 and res.manifest["runs"][1]["points_to_run"] == 10 - len(done_before)
 
 
-def test_a_different_study_or_resume_false_never_overwrites(tmp_path):
-    run_study(surrogate_study(), tmp_path / "o", workers=1, progress=False)
+def test_a_different_study_or_resume_false_never_overwrites(tmp_path, pool):
+    run_study(surrogate_study(), tmp_path / "o", runner=pool, progress=False)
     other = surrogate_study(variations=(Grid({"operating.axial_load": [150.0]}),))
     with pytest.raises(ValueError, match="holds a different study"):
-        run_study(other, tmp_path / "o", workers=1, progress=False)
+        run_study(other, tmp_path / "o", runner=pool, progress=False)
     with pytest.raises(ValueError, match="already holds a study"):
-        run_study(surrogate_study(), tmp_path / "o", workers=1, progress=False, resume=False)
+        run_study(surrogate_study(), tmp_path / "o", runner=pool, progress=False, resume=False)
     assert StudyResult.load(tmp_path / "o").statuses == {f"p{i:05d}": "done" for i in range(4)}
 
 
 # ----------------------------------------------------------------------------- Dask
-def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path):
+def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path, pool):
     distributed = pytest.importorskip("distributed")
     st = surrogate_study(base={"surrogate.cost": 0.1})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -301,7 +308,7 @@ def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path):
     assert np.all(res.column("worker_numba_threads") == 1)
     assert np.all(res.column("worker_warm_calls") == 1)
     assert res.manifest["runs"][0]["executor"]["kind"] == "dask"
-    local = run_study(st, tmp_path / "local", workers=2, progress=False)
+    local = run_study(st, tmp_path / "local", runner=pool, progress=False)
     np.testing.assert_allclose(res.column("sigma_v"), local.column("sigma_v"), rtol=1e-12)
     assert res.series("p00003").t.size == 200
 
@@ -312,10 +319,10 @@ def test_scheduler_and_workers_are_exclusive(tmp_path):
 
 
 # ----------------------------------------------------------------------------- figures, design
-def test_figures_of_any_output_against_any_parameter(tmp_path):
+def test_figures_of_any_output_against_any_parameter(tmp_path, pool):
     st = surrogate_study(variations=(Grid({"operating.axial_load": [100.0, 400.0, 1600.0],
                                            "operating.radial_load": [0.0, 1600.0]}),))
-    res = run_study(st, tmp_path / "o", workers=1, progress=False)
+    res = run_study(st, tmp_path / "o", runner=pool, progress=False)
     fig = res.plot("sigma_v", "operating.axial_load", by="operating.radial_load", path=tmp_path / "a.png")
     ax = fig.axes[0]
     assert ax.get_xlabel() == "operating.axial_load [N]" and len(ax.lines) == 2
@@ -330,11 +337,11 @@ def test_figures_of_any_output_against_any_parameter(tmp_path):
         res.plot("sigma_v", "operating.speed")
 
 
-def test_design_question_finds_the_most_stable_cell_over_the_envelope(tmp_path):
+def test_design_question_finds_the_most_stable_cell_over_the_envelope(tmp_path, pool):
     # surrogate sigma_v is lowest at clearance 0.06 mm and ratio 0.2 for every load
     ans = design_question(tmp_path / "d", radial_clearances=[0.03e-3, 0.06e-3, 0.09e-3], gap_ratios=[0.2, 0.6, 1.2],
                           axial_loads=[1000.0, 3000.0], radial_loads=[0.0, 1600.0], model="surrogate",
-                          duration=0.05, workers=2, progress=False)
+                          duration=0.05, runner=pool, progress=False)
     assert ans.best == pytest.approx((0.06e-3, 0.2))
     assert ans.value.shape == (3, 3) and int(ans.n_envelope.min()) == 4
     res = StudyResult.load(tmp_path / "d")
@@ -348,14 +355,14 @@ def test_design_question_finds_the_most_stable_cell_over_the_envelope(tmp_path):
     assert mean.best_value == pytest.approx(np.mean(cell)) and mean.best_value < ans.best_value
 
 
-def test_design_cells_with_a_failed_point_are_not_ranked(tmp_path):
+def test_design_cells_with_a_failed_point_are_not_ranked(tmp_path, pool):
     # the otherwise best cell (0.06 mm, 0.2) fails: the answer moves to the next best, (0.06 mm, 0.6)
     st = Study("df", model="surrogate", run={"duration": 0.05}, variations=(
         Zipped({"geometry.radial_clearance": [0.06e-3, 0.06e-3, 0.09e-3, 0.09e-3],
                 "cage.gap_ratio": [0.2, 0.6, 0.2, 0.6], "surrogate.fail": [True, False, False, False]}),
         Grid({"operating.axial_load": [1000.0, 2000.0], "operating.radial_load": [0.0, 800.0]}),
     ))
-    res = run_study(st, tmp_path / "o", workers=2, progress=False)
+    res = run_study(st, tmp_path / "o", runner=pool, progress=False)
     assert len(res.failed) == 4
     ans = analyse_design(res, figure=tmp_path / "plane.png")
     assert ans.best == pytest.approx((0.06e-3, 0.6))

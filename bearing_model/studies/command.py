@@ -47,13 +47,13 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def cli_study(ns: argparse.Namespace) -> int:
     """Run the subcommand from parsed arguments; return the exit status."""
     from .design import design_question
-    from .runner import StudyResult, run_study_file
+    from .runner import run_study_file
 
     try:
         if ns.design:
             ans = design_question(ns.out_dir, ns.study_file, criterion=ns.criterion, scheduler=ns.scheduler,
                                   workers=ns.workers, resume=not ns.no_resume, progress=not ns.no_progress)
-            res = StudyResult.load(ns.out_dir)
+            res = ans.result
             print(ans)
             print(f"design plane: {ans.figure}  table: {ans.table}")
         else:

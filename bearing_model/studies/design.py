@@ -90,6 +90,14 @@ class DesignAnswer:
     figure: Path | None = None
     table: Path | None = None
     envelope: list[str] = field(default_factory=list)
+    result: StudyResult | None = None  #: the study behind the answer
+
+    def ranking(self) -> list[tuple[float, float, float]]:
+        """Ranked cells ``(x, y, value)``, most stable first (unranked cells left out)."""
+        cells = [(float(self.x[j]), float(self.y[i]), float(self.value[i, j]))
+                 for i in range(self.value.shape[0]) for j in range(self.value.shape[1])
+                 if np.isfinite(self.value[i, j])]
+        return sorted(cells, key=lambda c: c[2])
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form."""
@@ -105,9 +113,17 @@ class DesignAnswer:
     def __str__(self) -> str:
         if self.best is None:
             return f"no design cell could be ranked ({int(self.failed.sum())} failed points)"
-        return (f"most stable: {self.design[0]} = {self.best[0]:.6g}, {self.design[1]} = {self.best[1]:.6g} "
-                f"({self.criterion} {self.output} over {len(self.envelope) and int(self.n_envelope.max())} envelope "
-                f"points = {self.best_value:.4g})")
+        text = (f"most stable: {self.design[0]} = {self.best[0]:.6g}, {self.design[1]} = {self.best[1]:.6g} "
+                f"({self.criterion} {self.output} over {int(self.n_envelope.max())} envelope points = "
+                f"{self.best_value:.4g})")
+        rank = self.ranking()
+        if len(rank) > 1:
+            x, y, v = rank[1]
+            text += f"; runner-up {self.design[0]} = {x:.6g}, {self.design[1]} = {y:.6g} ({v:.4g})"
+        n_bad = int((self.failed > 0).sum())
+        if n_bad:
+            text += f"; {n_bad} cell(s) not ranked (failed or stopped runs)"
+        return text
 
 
 def analyse_design(result: StudyResult, design: Sequence[str] = DESIGN_AXES, criterion: str = "worst",
@@ -187,12 +203,13 @@ def design_question(out_dir: str | Path, study: "Study | str | Path | None" = No
                     axial_loads: Sequence[float] = DEFAULT_AXIAL, radial_loads: Sequence[float] = DEFAULT_RADIAL,
                     criterion: str = "worst", duration: float | None = None, model: str | None = None,
                     scheduler: Any = None, workers: int | None = None, resume: bool = True,
-                    progress: bool = True) -> DesignAnswer:
+                    progress: bool = True, runner: Any = None) -> DesignAnswer:
     """Run the design study (a file or the keyword grids) and answer it.
 
     Writes, next to the study folder contents, ``design_plane.png`` (sigma_v criterion over the
     design plane, best cell starred), ``design_plane.csv`` and ``design_answer.json``.
-    ``duration`` [s] and ``model`` override the study's run duration and point model.
+    ``duration`` [s] and ``model`` override the study's run duration and point model;
+    ``runner`` is an open executor to use (see :func:`run_study`).
     """
     if study is None:
         st = design_study(radial_clearances, gap_ratios, axial_loads, radial_loads, model=model or "bearing")
@@ -202,9 +219,11 @@ def design_question(out_dir: str | Path, study: "Study | str | Path | None" = No
             st = st.with_changes(model=model)
     if duration is not None:
         st = st.with_changes(run={**dict(st.run), "duration": duration})
-    res = run_study(st, out_dir, scheduler=scheduler, workers=workers, resume=resume, progress=progress)
+    res = run_study(st, out_dir, scheduler=scheduler, workers=workers, resume=resume, progress=progress,
+                    runner=runner)
     out = Path(out_dir)
     ans = analyse_design(res, criterion=criterion, figure=out / "design_plane.png")
+    ans.result = res
     ans.table = out / "design_plane.csv"
     _write_plane_csv(ans, ans.table)
     (out / "design_answer.json").write_text(json.dumps(ans.to_dict(), indent=1))

@@ -115,16 +115,28 @@ def plot_design_plane(x: Sequence[float], y: Sequence[float], z: np.ndarray, x_n
         mid = 0.5 * (v[1:] + v[:-1])
         return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
-    mesh = ax.pcolormesh(edges(xv), edges(yv), np.ma.masked_invalid(z), cmap="viridis_r", shading="flat")
+    ex, ey = edges(xv), edges(yv)
+    ax.set_facecolor("0.85")  # unranked (masked) cells show grey
+    mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(z), cmap="viridis_r", shading="flat")
     fig.colorbar(mesh, ax=ax, label=z_label)
+    finite = z[np.isfinite(z)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     for i in range(z.shape[0]):
         for j in range(z.shape[1]):
-            txt = "fail" if failed is not None and failed[i, j] else ("" if not np.isfinite(z[i, j]) else f"{z[i, j]:.3g}")
-            ax.text(xv[j], yv[i], txt, ha="center", va="center", fontsize=7, color="w")
+            if np.isfinite(z[i, j]):
+                light = (z[i, j] - lo) <= 0.5 * (hi - lo)  # viridis_r: low values are light
+                ax.text(xv[j], yv[i], f"{z[i, j]:.3g}", ha="center", va="center", fontsize=7,
+                        color="k" if light else "w")
+            elif failed is not None and failed[i, j]:
+                ax.text(xv[j], yv[i], "failed", ha="center", va="center", fontsize=7, color="crimson")
     if best is not None:
-        ax.plot(best[0] * xs, best[1] * ys, marker="*", ms=18, mfc="none", mec="crimson", mew=2,
-                label="most stable")
-        ax.legend(loc="upper right", fontsize=8)
+        from matplotlib.patches import Rectangle
+
+        j = int(np.argmin(np.abs(xv - best[0] * xs)))
+        i = int(np.argmin(np.abs(yv - best[1] * ys)))
+        ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], fill=False, ec="crimson",
+                               lw=2.5, label="most stable"))
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, 1.13), fontsize=8, frameon=False)
     ax.set_xlabel(axis_label(x_name, x_unit))
     ax.set_ylabel(axis_label(y_name, y_unit))
     ax.set_title(title, fontsize=10)

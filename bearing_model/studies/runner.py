@@ -215,6 +215,7 @@ class StudyResult:
             raise ValueError(f"{self.out_dir} holds no study (no manifest.json)")
         self.manifest = self.store.read_manifest()
         self.ran = list(ran)
+        self._rows: list[dict[str, Any]] | None = None
 
     @classmethod
     def load(cls, out_dir: str | Path) -> "StudyResult":
@@ -262,7 +263,12 @@ class StudyResult:
         return self.out_dir / "summary.csv"
 
     def rows(self) -> list[dict[str, Any]]:
-        """One dict per point: id, status, all params, the kept outputs (None if not done)."""
+        """One dict per point: id, status, all params, the kept outputs (None if not done).
+
+        Read once from the point folders (a snapshot; :meth:`load` again to see later points).
+        """
+        if self._rows is not None:
+            return [dict(r) for r in self._rows]
         rows = []
         for pid, e in self.manifest["points"].items():
             row = {"id": pid, "status": e["status"], **e["params"]}
@@ -272,7 +278,8 @@ class StudyResult:
                 row[o] = s.get(o)
             row["elapsed"] = e.get("elapsed")
             rows.append(row)
-        return rows
+        self._rows = rows
+        return [dict(r) for r in rows]
 
     def column(self, name: str, status: str | None = "done"):
         """Values of a parameter or output over the points (``status`` None: all points).
