@@ -295,7 +295,7 @@ def test_a_different_study_or_resume_false_never_overwrites(tmp_path, pool):
 
 # ----------------------------------------------------------------------------- Dask
 def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path, pool):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # the [dask] extra: CI must install it (no silent skip)
     st = surrogate_study(base={"surrogate.cost": 0.1})
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                   silence_logs=40) as cluster:

@@ -15,7 +15,8 @@ Usage::
     bearing-sim study study.toml out --plot sigma_v:operating.axial_load[:operating.radial_load]
 
 Exit status: 0 when every point is done, 1 when some failed (their errors are in the
-manifest and ``points/<id>/error.txt``), 2 for an invalid study or arguments.
+manifest and ``points/<id>/error.txt``), 2 for an invalid study or arguments, 130 when
+interrupted (Ctrl-C; the same command resumes).
 """
 from __future__ import annotations
 
@@ -70,6 +71,10 @@ def cli_study(ns: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"bearing-sim study: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"bearing-sim study: interrupted; finished points are kept in {ns.out_dir}; "
+              "run the same command again to resume", file=sys.stderr)
+        return 130
     st = res.statuses
     n_done = sum(v == "done" for v in st.values())
     print(f"{n_done}/{len(st)} points done ({len(res.ran)} run now); table: {res.csv_path}")
