@@ -293,6 +293,22 @@ def test_a_different_study_or_resume_false_never_overwrites(tmp_path, pool):
     assert StudyResult.load(tmp_path / "o").statuses == {f"p{i:05d}": "done" for i in range(4)}
 
 
+def rosenbrock_point(params):
+    """A plain point function (importable by workers as test_studies:rosenbrock_point)."""
+    x, y = params["x"], params["y"]
+    return {"f": (1 - x) ** 2 + 100 * (y - x * x) ** 2, "pid": os.getpid()}, None
+
+
+def test_any_function_is_a_point_model(tmp_path):
+    st = Study("fn", model=f"{__name__}:rosenbrock_point", outputs=("f",),
+               variations=(Grid({"x": [0.0, 1.0], "y": [1.0]}),))
+    res = run_study(st, tmp_path / "o", workers=2, progress=False)
+    np.testing.assert_allclose(res.column("f"), [101.0, 0.0])
+    assert os.getpid() not in {res.store.read_point(p)["summary"]["pid"] for p in res.statuses}
+    with pytest.raises(ValueError, match="plain function; list the outputs"):
+        st.with_changes(outputs=None).validate()
+
+
 # ----------------------------------------------------------------------------- Dask
 def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path, pool):
     import distributed  # the [dask] extra: CI must install it (no silent skip)

@@ -10,7 +10,8 @@ module              responsibility
 ``definition``      :class:`Study`, :class:`Grid`, :class:`Zipped`, :class:`LatinHypercube`;
                     TOML loading; expansion into points; validation before anything runs
 ``models``          point models: ``"bearing"`` (:func:`build_case`, :func:`run_point`),
-                    ``"surrogate"`` (closed-form stand-in for tests and benchmarks);
+                    ``"surrogate"`` (closed-form stand-in for tests and benchmarks), or
+                    any ``"package.module:function"`` returning (summary, Result|None);
                     derived paths ``operating.shaft_speed_rpm``, ``cage.gap_ratio``; units
 ``runner``          :func:`run_study`, :func:`run_study_file`, :class:`LocalPool`,
                     :class:`DaskRunner`, :class:`StudyResult`; progress bar; resume
@@ -56,7 +57,7 @@ import importlib
 _EXPORTS = {
     "Study": "definition", "Grid": "definition", "Zipped": "definition", "LatinHypercube": "definition",
     "Point": "definition", "load_study": "definition",
-    "PointModel": "models", "BearingPointModel": "models", "SurrogatePointModel": "models", "Case": "models",
+    "PointModel": "models", "BearingPointModel": "models", "SurrogatePointModel": "models", "FunctionPointModel": "models", "Case": "models",
     "build_case": "models", "run_point": "models", "resolve_model": "models", "parameter_unit": "models",
     "OUTPUT_UNITS": "models", "DEFAULT_TABLE_OUTPUTS": "models",
     "run_study": "runner", "run_study_file": "runner", "LocalPool": "runner", "DaskRunner": "runner",

@@ -24,7 +24,7 @@ Study file (TOML)::
 
     [study]
     name = "axial_load"
-    model = "bearing"                  # or "surrogate", or "package.module:object"
+    model = "bearing"                  # or "surrogate", or "package.module:object" (model or function)
     outputs = ["sigma_v", "max_land_force"]
 
     [run]                              # -> run.* parameters
@@ -410,11 +410,14 @@ class Study:
 
         model = model or resolve_model(self.model)
         pts = self.points()
+        any_output = getattr(model, "accepts_any_output", False)
+        if any_output and self.outputs is None:
+            raise ValueError(f"study.outputs: model {self.model!r} is a plain function; list the outputs to keep")
         outputs = self.outputs if self.outputs is not None else tuple(model.outputs)
         if not outputs:
             raise ValueError("study.outputs is empty; name at least one output")
         for o in outputs:
-            if o not in model.outputs:
+            if not any_output and o not in model.outputs:
                 raise ValueError(f"study.outputs: unknown output {o!r}; known: {list(model.outputs)}")
         # Paths first, with the entry that names them.
         for path in self.base:

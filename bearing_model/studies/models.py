@@ -37,7 +37,7 @@ from typing import Any, Mapping
 
 from ..parameters import BearingSpec, OperatingPoint, rpm_to_rad_s
 
-__all__ = ["PointModel", "BearingPointModel", "SurrogatePointModel", "Case", "build_case", "run_point",
+__all__ = ["PointModel", "BearingPointModel", "SurrogatePointModel", "FunctionPointModel", "Case", "build_case", "run_point",
            "resolve_model", "parameter_unit", "OUTPUT_UNITS", "DEFAULT_TABLE_OUTPUTS"]
 
 #: Units of the bearing summary outputs: the scalar keys of
@@ -429,6 +429,33 @@ class SurrogatePointModel(PointModel):
         _kernel(np.ones(4))
 
 
+class FunctionPointModel(PointModel):
+    """Any function ``fn(params) -> (summary dict, Result or None)`` as a point model.
+
+    Parameters are not checked (the function owns them) and outputs have no units; the study
+    must list its ``outputs``. Give it as ``model = "package.module:function"``; the function
+    must be importable by that name in every worker.
+    """
+
+    accepts_any_output = True
+
+    def __init__(self, fn, name: str):
+        self.fn = fn
+        self.name = name
+        self.outputs = {}
+
+    def check_path(self, path: str, where: str) -> None:
+        if not isinstance(path, str) or not path:
+            raise ValueError(f"{where}: parameter names must be non-empty strings")
+
+    def run(self, params: Mapping[str, Any]):
+        out = self.fn(dict(params))
+        if not (isinstance(out, tuple) and len(out) == 2 and isinstance(out[0], Mapping)):
+            raise ValueError(f"point function {self.name} returned {type(out).__name__}; "
+                             "expected (summary dict, Result or None)")
+        return dict(out[0]), out[1]
+
+
 _REGISTRY: dict[str, PointModel] = {"bearing": BearingPointModel(), "surrogate": SurrogatePointModel()}
 
 
@@ -450,5 +477,7 @@ def resolve_model(name: "str | PointModel") -> PointModel:
     if isinstance(obj, type):
         obj = obj()
     if not callable(getattr(obj, "run", None)):
-        raise ValueError(f"study.model = {name!r} has no run(params) method")
+        if callable(obj):
+            return FunctionPointModel(obj, name)
+        raise ValueError(f"study.model = {name!r} is neither a point model (with run(params)) nor a function")
     return obj

@@ -354,7 +354,7 @@ def run_study(study: "Study | str | Path | Mapping", out_dir: str | Path, schedu
     model_name = study.model
     outputs = list(study.outputs if study.outputs is not None
                    else (getattr(model, "default_outputs", None) or model.outputs))
-    out_units = {o: model.outputs[o] for o in outputs}
+    out_units = {o: model.outputs.get(o, "") for o in outputs}
     par_units = {p: model.unit(p) for p in points[0].params} if points else {}
     for pt in points:
         for p in pt.params:
