@@ -329,9 +329,16 @@ def test_dask_local_cluster_runs_the_study_like_the_local_pool(tmp_path, pool):
     assert res.series("p00003").t.size == 200
 
 
-def test_scheduler_and_workers_are_exclusive(tmp_path):
+def test_scheduler_and_workers_are_exclusive_and_a_dead_scheduler_is_named(tmp_path):
+    import dask
+
     with pytest.raises(ValueError, match="give one of scheduler or workers"):
         run_study(surrogate_study(), tmp_path / "o", scheduler="tcp://127.0.0.1:1", workers=2, progress=False)
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        with pytest.raises(ValueError, match="scheduler = 'tcp://127.0.0.1:1': cannot connect"):
+            run_study(surrogate_study(), tmp_path / "o", scheduler="tcp://127.0.0.1:1", progress=False)
+    man = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert {e["status"] for e in man["points"].values()} == {"pending"}  # resumable elsewhere
 
 
 # ----------------------------------------------------------------------------- figures, design

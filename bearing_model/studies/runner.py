@@ -148,7 +148,11 @@ class DaskRunner:
         from ._dask import register_worker_setup
 
         if isinstance(self.scheduler, str):
-            self.client = Client(self.scheduler, set_as_default=False)
+            try:
+                self.client = Client(self.scheduler, set_as_default=False)
+            except (OSError, TimeoutError) as e:
+                raise ValueError(f"scheduler = {self.scheduler!r}: cannot connect to a Dask scheduler there "
+                                 f"({type(e).__name__}: {e})") from None
             self._own = True
         else:
             self.client = self.scheduler

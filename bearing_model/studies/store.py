@@ -29,6 +29,8 @@ from typing import Any, Iterable, Mapping
 
 __all__ = ["StudyStore", "package_versions", "atomic_write_json", "STATUSES"]
 
+#: Point states: pending (to run), running (submitted to the executor), done (summary.json
+#: written), failed (error and traceback recorded).
 STATUSES = ("pending", "running", "done", "failed")
 MANIFEST_VERSION = 1
 MANIFEST_INTERVAL = 2.0  # s between manifest rewrites while running
