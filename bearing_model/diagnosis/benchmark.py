@@ -1,0 +1,392 @@
+"""Concealed-effect benchmark: recording sets generated from seeds, checked C1-C4, scored blind.
+
+Truth model (differs from the nominal model in form and in nominal parameters):
+
+* form: ``traction.strips`` 3 instead of 5 (the traction integration over the ellipse), a
+  tighter integrator (rtol 1e-7 instead of 1e-6), a first-order sensor low-pass filter at
+  ``SENSOR_CUTOFF_HZ`` on every channel;
+* nominal parameters: pocket, guide and radial clearances x U(0.9, 1.1), traction.scale
+  x U(0.85, 1.15);
+* one hidden catalogue effect at a seeded severity, or none (control), or an effect outside
+  the catalogue (``out_of_catalogue``: outer-raceway waviness of order 2 Z + 3; the
+  catalogue's waviness term has the fixed order Z + 1, so this form is not in the library);
+* sensors: white noise (stated in the JSON), gain errors N(0, 2 %) on probes, torque and
+  accelerometers, probe offsets N(0, 20 um), a y-probe runout at 1x cage (0.3-0.8 um,
+  random phase) that masks the cage 1x cells (C3).
+
+Concealment per case (diagnosis.md): C1 RMS(with - without) <= 0.3 RMS(noise) on every
+channel at every training point, evaluated on the cage-synchronous part of the signal (the
+noise is raised where needed so that it holds, and recorded); the literal sample-by-sample
+version is recorded as C1_raw (it fails where the cage whirl is chaotic: a perturbation
+shifts the whirl phase); C2 RMS(effect) <= 0.5 RMS(nominal - truth without effect); C3 a known larger
+nuisance (runout, offset, gain error) in the effect's strongest channel; C4 an oracle
+matched filter with the true signature would reject "no effect" at p < 1e-3
+(z_oracle > 3.09). A case failing C4 expects "no discovery".
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..parameters import BearingSpec, OperatingPoint, rad_s_to_rpm
+from ..simulate import SimulationSettings
+from .catalogue import EFFECT_IDS, effect
+from .compare import MAX_WINDOW
+from .features import extract_features
+from .recording import write_run
+from .simcache import OUTPUT_INTERVAL, STARTUP, simulate_channels
+
+__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_benchmark", "case_list",
+           "score_cases", "format_table"]
+
+#: (rpm, axial N, radial N): 3 speeds x 2 axial loads (chosen where the cage orbit is regular:
+#: at 1500-2000 N the engine's cage motion is chaotic and any perturbation decorrelates it)
+DEFAULT_OPS = ((10000, 1000, 800), (10000, 1200, 800), (15000, 1000, 800), (15000, 1200, 800),
+               (20000, 1000, 800), (20000, 1200, 800))
+SENSOR_CUTOFF_HZ = 8000.0
+TRUTH_SETTINGS = SimulationSettings(rtol=1e-7, output_interval=OUTPUT_INTERVAL)
+BASE_NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05, "friction_torque": 2e-3,
+              "outer_ring_accel_y": 0.3, "outer_ring_accel_z": 0.3, "temperature": 0.05}
+GAIN_ERR = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
+#: severities per effect (theta in the catalogue's units): low / high
+SEVERITIES = {
+    "cage_imbalance": (1.5e-5, 4e-5),
+    "pocket_wear": (0.08e-3, 0.16e-3),
+    "thermal_contraction": (4e-5, 8e-5),
+    "gas_drag": (8.0, 20.0),
+    "land_damping": (3.0, 10.0),
+    "traction_change": (-0.35, -0.5),
+    "ball_diameter_variation": (1.5e-6, 3e-6),
+    "raceway_waviness": (0.3e-6, 0.8e-6),
+    "misalignment": (4e-4, 1e-3),
+    "race_defect": (2e-6, 5e-6),
+    "gravity": (9.81, 19.6),
+}
+
+
+@dataclass
+class CaseSpec:
+    """One benchmark case."""
+
+    name: str
+    seed: int
+    effect: str | None          # catalogue id, "out_of_catalogue" or None (control)
+    theta: float = 0.0
+    ops: tuple = DEFAULT_OPS
+
+
+def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_out: int = 2) -> list:
+    """The full benchmark: every effect at two severities x ``seeds_per`` seeds, controls, out-of-catalogue."""
+    out = []
+    s = 1000
+    for eid in effects:
+        for sev in SEVERITIES[eid]:
+            for _ in range(seeds_per):
+                out.append(CaseSpec(f"{eid}_{s}", s, eid, sev))
+                s += 1
+    for _ in range(n_controls):
+        out.append(CaseSpec(f"control_{s}", s, None))
+        s += 1
+    for _ in range(n_out):
+        out.append(CaseSpec(f"outside_{s}", s, "out_of_catalogue", 0.6e-6))
+        s += 1
+    return out
+
+
+def _lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
+    from scipy.signal import bilinear, lfilter
+
+    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
+    return lfilter(b, a, x - x[0]) + x[0]
+
+
+def truth_spec(rng: np.random.Generator) -> BearingSpec:
+    s = BearingSpec()
+    return s.replace(**{
+        "traction.strips": 3,
+        "cage.pocket_clearance": s.cage.pocket_clearance * rng.uniform(0.9, 1.1),
+        "cage.guide_clearance": s.cage.guide_clearance * rng.uniform(0.9, 1.1),
+        "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(0.9, 1.1),
+        "traction.scale": rng.uniform(0.85, 1.15),
+    })
+
+
+def _apply_effect(spec: BearingSpec, eid, theta):
+    if eid is None:
+        return spec
+    if eid == "out_of_catalogue":
+        z = spec.geometry.n_balls
+        return spec.replace(**{"imperfections.outer_waviness_amplitude": theta,
+                               "imperfections.outer_waviness_order": 2 * z + 3})
+    return effect(eid).spec_at(spec, theta)
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict:
+    """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record."""
+    rng = np.random.default_rng(case.seed)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in list(folder.glob("*.csv")) + list(folder.glob("*.json")):
+        old.unlink()
+    base = truth_spec(rng)
+    truth = _apply_effect(base, case.effect, case.theta)
+    sens_gain = {ch: 1.0 + 0.02 * rng.standard_normal() for ch in GAIN_ERR}
+    offs = {"cage_y": 20e-6 * rng.standard_normal(), "cage_z": 20e-6 * rng.standard_normal()}
+    run_amp = rng.uniform(0.3e-6, 0.8e-6)
+    run_phase = rng.uniform(0, 2 * math.pi)
+    window = MAX_WINDOW
+    runs = []
+    for (rpm, fa, fr) in case.ops:
+        op = OperatingPoint.from_rpm(rpm, fa, fr)
+        if progress:
+            progress(f"{case.name}: truth at {rpm} rpm / {fa} N")
+        w = simulate_channels(truth, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
+        wo = w if case.effect is None else simulate_channels(base, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
+        nom = simulate_channels(BearingSpec(), op, window, STARTUP, None, cache_dir)
+        runs.append((op, w, wo, nom))
+    # the effect's contribution to the phase-locked (cage-synchronous) signal, per channel:
+    # sqrt(sum_k (|c_k,with| - |c_k,without|)^2 / 2 + dDC^2). Where the cage whirl is chaotic
+    # a perturbation shifts the whirl phase and the literal sample-by-sample RMS(with -
+    # without) measures that drift rather than the effect; both are recorded (C1 / C1_raw).
+    fs_ = 1.0 / OUTPUT_INTERVAL
+    sync = {}
+    feats = []
+    for _, w, wo, _ in runs:
+        fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
+        fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
+        feats.append((fw, fo))
+        for ch in BASE_NOISE:
+            if (ch, "stationary", "DC") not in fw.value:
+                continue
+            acc = float(np.real(fw.value[(ch, "stationary", "DC")] - fo.value[(ch, "stationary", "DC")])) ** 2
+            for k in range(1, 23):
+                cell = (ch, "cage", k)
+                if cell in fw.value:
+                    acc += 0.5 * (abs(fw.value[cell]) - abs(fo.value[cell])) ** 2
+            sync[ch] = max(sync.get(ch, 0.0), math.sqrt(acc))
+    noise = dict(BASE_NOISE)
+    raised = {}
+    for ch, v in sync.items():
+        need = v / 0.3 * 1.02
+        if need > noise[ch]:
+            raised[ch] = need
+            noise[ch] = need
+    rec = {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta,
+           "unit": effect(case.effect).unit if case.effect in EFFECT_IDS else None,
+           "truth": {"traction.scale": base.traction.scale, "cage.pocket_clearance": base.cage.pocket_clearance,
+                     "cage.guide_clearance": base.cage.guide_clearance,
+                     "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3},
+           "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
+    c1, c1_raw, c2, c3, zor = True, True, True, False, 0.0
+    c2_ratio = []
+    for k, (op, w, wo, nom) in enumerate(runs):
+        fs = 1.0 / OUTPUT_INTERVAL
+        t = w["t"] + STARTUP
+        th_c = np.concatenate([[0.0], np.cumsum(0.5 * (w["cage_speed"][1:] + w["cage_speed"][:-1]) * np.diff(t))])
+        out = {}
+        for ch in ("cage_y", "cage_z", "cage_speed", "shaft_speed", "friction_torque", "outer_ring_accel_y",
+                   "outer_ring_accel_z", "temperature"):
+            x = _lowpass(np.asarray(w[ch], float), fs, SENSOR_CUTOFF_HZ)
+            x = x * sens_gain.get(ch, 1.0) + offs.get(ch, 0.0)
+            if ch == "cage_y":
+                x = x + run_amp * np.cos(th_c + run_phase)
+            x = x + noise[ch] * rng.standard_normal(x.size)
+            out[ch] = x
+        # concealment checks
+        eff_rms = {}
+        for ch in ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z"):
+            d = _rms(_lowpass(w[ch], fs, SENSOR_CUTOFF_HZ) - _lowpass(wo[ch], fs, SENSOR_CUTOFF_HZ))
+            eff_rms[ch] = d
+            if d > 0.3 * noise[ch] * 1.0001:
+                c1_raw = False
+            if sync.get(ch, 0.0) > 0.3 * noise[ch] * 1.0001:
+                c1 = False
+            form = _rms(nom[ch] - wo[ch])
+            c2_ratio.append(d / form if form > 0 else (0.0 if d == 0 else math.inf))
+        if case.effect is not None:
+            main = max(eff_rms, key=lambda c: eff_rms[c] / BASE_NOISE[c])
+            mask = abs(offs.get(main, 0.0)) + (run_amp / math.sqrt(2) if main == "cage_y" else 0.0) \
+                + abs(sens_gain.get(main, 1.0) - 1.0) * _rms(wo[main])
+            c3 = c3 or mask > eff_rms[main]
+            # oracle matched filter on the cells (noise-free signature, noise from the record)
+            fw, fo = feats[k]
+            fm = extract_features(t, out, out["cage_speed"], out["shaft_speed"])
+            zz = 0.0
+            for cell in fw.value:
+                if cell not in fm.sigma or cell[2] in (1, -1) and cell[0] == "cage_orbit":
+                    continue
+                sig = fm.sigma[cell]
+                if cell[1] == "stationary":
+                    s = abs(float(np.real(fw.value[cell] - fo.value[cell])))
+                else:
+                    s = abs(abs(fw.value[cell]) - abs(fo.value[cell]))
+                    sig = sig / math.sqrt(2)
+                if sig > 0:
+                    zz += (s / sig) ** 2
+            zor += zz
+        cond = {"shaft_speed_rpm": rad_s_to_rpm(op.shaft_speed), "axial_load_N": op.axial_load,
+                "radial_load_N": op.radial_load, "ambient_temperature_K": 98.15, "atmosphere": "N2"}
+        info = {ch: {"sensor": "benchmark", "noise_rms": noise[ch]} for ch in out}
+        write_run(folder, f"run{k + 1:02d}_{int(rad_s_to_rpm(op.shaft_speed))}rpm_{int(op.axial_load)}N", t, out,
+                  cond, info, notes=f"benchmark case (truth hidden in {folder.name}_truth.json)")
+    if case.effect is not None:
+        c2 = max(c2_ratio) <= 0.5
+    rec["C1"] = bool(c1) if case.effect is not None else None
+    rec["C1_raw"] = bool(c1_raw) if case.effect is not None else None
+    rec["C2"] = bool(c2) if case.effect is not None else None
+    rec["C2_max_ratio"] = float(max(c2_ratio)) if c2_ratio else None
+    rec["C3"] = bool(c3) if case.effect is not None else None
+    rec["z_oracle"] = float(math.sqrt(zor))
+    rec["C4"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
+    return rec
+
+
+def _expected(rec) -> str:
+    if rec["effect"] is None:
+        return "none"
+    if rec["effect"] == "out_of_catalogue":
+        return "unexplained"
+    return rec["effect"] if rec["C4"] else "none"
+
+
+def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report: bool = False) -> list:
+    """Generate, diagnose and score every case; returns one row per case (also in rows.jsonl)."""
+    from . import diagnose
+
+    work = Path(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for case in cases:
+        t0 = time.time()
+        folder = work / case.name
+        rec = generate_case(case, folder, cache_dir, progress=None)
+        (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
+        t1 = time.time()
+        v = diagnose(folder, work / f"{case.name}_out", progress=False, cache_dir=cache_dir, report=report)
+        rec.update(_score(rec, v))
+        rec["time_generate_s"] = t1 - t0
+        rec["time_diagnose_s"] = time.time() - t1
+        rows.append(rec)
+        with (work / "rows.jsonl").open("a") as fh:
+            fh.write(json.dumps(rec, default=float) + "\n")
+        if progress:
+            progress(f"{case.name:28s} expected {_expected(rec):24s} got {v['verdict']:11s} "
+                     f"{str(v.get('effect')):24s} ({rec['time_diagnose_s']:.0f} s)")
+    return rows
+
+
+_MAIN_SIG = {  # channel and frame (and order) of the true signature, for the localisation score
+    "cage_imbalance": [("cage_orbit", "cage", "fwd1"), ("cage_z", "cage", 1)],
+    "race_defect": [("outer_ring_accel_y", "cage", 10), ("outer_ring_accel_z", "cage", 10)],
+    "raceway_waviness": [("outer_ring_accel_y", "cage", 10), ("outer_ring_accel_z", "cage", 10)],
+}
+
+
+def _score(rec, v) -> dict:
+    exp = _expected(rec)
+    ranked = [c["id"] for c in v.get("candidates", []) if c.get("passes")]
+    got = v["verdict"]
+    out = {"expected": exp, "verdict": got, "named": v.get("effect"), "ranked": ranked,
+           "located": v.get("located", [])}
+    if rec["effect"] in EFFECT_IDS:
+        out["top1"] = got == "named" and v.get("effect") == rec["effect"]
+        out["top3"] = rec["effect"] in ranked[:3]
+        loc = v.get("located", [])
+        out["located_any"] = bool(loc)
+        sig = _MAIN_SIG.get(rec["effect"])
+        if sig:
+            out["located_right"] = any((d["channel"], d["frame"]) in {(s[0], s[1]) for s in sig}
+                                       and (not isinstance(d["order"], int) or any(
+                                           isinstance(s[2], int) and abs(d["order"] - s[2]) <= 1 or s[2] == d["order"]
+                                           for s in sig)) for d in loc)
+        else:
+            out["located_right"] = bool(loc)
+        if out["top1"] and v.get("parameter"):
+            val = v["parameter"]["value"]
+            out["param_rel_err"] = abs(val - rec["theta"]) / abs(rec["theta"])
+            lo, hi = v["parameter"]["interval"]
+            out["param_covered"] = lo <= rec["theta"] <= hi
+        out["heldout_nrmse"] = v.get("nrmse", {})
+    out["false_discovery"] = rec["effect"] is None and got != "none"
+    return out
+
+
+def score_cases(rows: list) -> dict:
+    """Aggregate scores with Wilson 95 % bounds."""
+    def wilson(k, n):
+        if n == 0:
+            return (math.nan, math.nan)
+        z = 1.96
+        ph = k / n
+        d = 1 + z * z / n
+        c = (ph + z * z / (2 * n)) / d
+        h = z * math.sqrt(ph * (1 - ph) / n + z * z / (4 * n * n)) / d
+        return (c - h, c + h)
+
+    eff = [r for r in rows if r["effect"] in EFFECT_IDS]
+    det = [r for r in eff if r.get("C4")]
+    ctrl = [r for r in rows if r["effect"] is None]
+    outc = [r for r in rows if r["effect"] == "out_of_catalogue"]
+    s = {}
+    for name, sel, key in (("locate", det, "located_right"), ("top1", det, "top1"), ("top3", det, "top3")):
+        k = sum(bool(r.get(key)) for r in sel)
+        s[name] = (k, len(sel), wilson(k, len(sel)))
+    named = [r for r in det if r.get("top1") and "param_rel_err" in r]
+    k = sum(r["param_rel_err"] <= 0.2 for r in named)
+    s["param_within_20pct"] = (k, len(named), wilson(k, len(named)))
+    k = sum(bool(r.get("param_covered")) for r in named)
+    s["interval_coverage"] = (k, len(named), wilson(k, len(named)))
+    k = sum(r["false_discovery"] for r in ctrl)
+    s["false_discoveries_controls"] = (k, len(ctrl), wilson(k, len(ctrl)))
+    k = sum(r["verdict"] == "unexplained" for r in outc)
+    s["out_of_catalogue_unexplained"] = (k, len(outc), wilson(k, len(outc)))
+    nd = [r for r in eff if not r.get("C4")]
+    k = sum(r["verdict"] == "none" for r in nd)
+    s["undetectable_answered_none"] = (k, len(nd), wilson(k, len(nd)))
+    gains = [r["heldout_nrmse"].get("gain_located") for r in det if r.get("top1") and r.get("heldout_nrmse")]
+    gains = [g for g in gains if g is not None]
+    s["heldout_nrmse_gain_median"] = float(np.median(gains)) if gains else math.nan
+    conc = [r for r in eff if r["C1"] and r["C2"] and r["C3"] and r["C4"]]
+    s["fully_concealed_cases"] = len(conc)
+    return s
+
+
+def confusion(rows: list) -> tuple:
+    """Confusion matrix expected (rows) x answered (columns)."""
+    lab = lambda r: r["named"] if r["verdict"] == "named" else r["verdict"]  # noqa: E731
+    exp = sorted({r["expected"] for r in rows})
+    got = sorted({lab(r) for r in rows})
+    m = np.zeros((len(exp), len(got)), int)
+    for r in rows:
+        m[exp.index(r["expected"]), got.index(lab(r))] += 1
+    return exp, got, m
+
+
+def format_table(rows: list) -> str:
+    """Score table and confusion matrix as text."""
+    s = score_cases(rows)
+    lines = ["score                          k / n     rate    Wilson 95 %"]
+    for k, v in s.items():
+        if isinstance(v, tuple):
+            kk, n, (lo, hi) = v
+            rate = kk / n if n else math.nan
+            lines.append(f"{k:30s} {kk:3d} / {n:<3d}  {rate:6.2f}   [{lo:.2f}, {hi:.2f}]")
+        else:
+            lines.append(f"{k:30s} {v}")
+    exp, got, m = confusion(rows)
+    w = max(len(g) for g in got + exp) + 1
+    lines.append("")
+    lines.append("confusion (rows expected, columns answered)")
+    lines.append(" " * w + "".join(f"{g[:10]:>11s}" for g in got))
+    for i, e in enumerate(exp):
+        lines.append(f"{e:{w}s}" + "".join(f"{m[i, j]:11d}" for j in range(len(got))))
+    return "\n".join(lines)

@@ -1,0 +1,373 @@
+"""Catalogue of candidate physical effects: map onto the engine, screen, fit, select, verdict.
+
+Each :class:`Effect` is one parameter theta switched onto the nominal model through the
+engine's own parameters (``BearingSpec.replace`` paths), with its predicted signature
+(frame, order/band, channels) and scaling law (diagnosis.md, "Signatures"):
+
+==========================  =====================================  =============================
+id                          engine parameter (theta)               signature (frame: order; channels)
+==========================  =====================================  =============================
+``cage_imbalance``          ``cage.imbalance`` = theta [m]         cage: +1x forward whirl; cage_y/z, torque
+``pocket_wear``             ``cage.pocket_clearance`` + theta [m]  cage/stationary: broadband, DC; cage_*
+``thermal_contraction``     nylon 66 expansion coeff. + theta      global: all cells (clearances follow T)
+                            [1/K] (Table 3's 1.2e-6 vs ~8e-5)
+``gas_drag``                ``environment.drag_scale`` = 1+theta   stationary DC: cage_speed, torque
+``land_damping``            ``cage.land_damping`` = theta [N s/m]  stationary: orbit radius; cage_y/z
+``traction_change``         ``traction.scale`` + theta [-]         stationary DC: cage_speed, torque
+``ball_diameter_variation`` ball 1 oversize by theta [m]           cage: k x cage; accel, cage_y/z
+``raceway_waviness``        outer waviness amplitude theta [m],    cage: q Z; accel
+                            order Z + 1
+``misalignment``            ``imperfections.outer_misalignment_y`` cage/shaft: 1x, 2x, pattern; accel, cage
+                            = theta [rad]
+``race_defect``             outer dent depth theta [m] at +y,      cage: BPFO = Z x cage, envelope; accel
+                            half-width 0.02 rad
+``gravity``                 ``environment.gravity`` = theta        stationary DC: cage_y
+                            [m/s^2]
+==========================  =====================================  =============================
+
+Fitting uses *linearised signature templates*: for every candidate and point one engine run
+at a reference value theta_ref gives the complex cell change T = c(theta_ref) - c(0); the
+prediction at theta is c_cal + (theta / theta_ref) T, compared in magnitude with the
+measurement (so interference with the nominal content is kept). When the effect moves the
+cage speed enough that the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
+window, the complex difference is meaningless and T is built in magnitudes along the
+nominal phase instead. theta is fitted on the
+training points by a bounded 1-D profile of chi^2 (nuisances from :func:`compare.calibrate`),
+with a 90 % profile interval (Delta chi^2 = 2.71, scaled by chi^2/dof when above 1).
+Selection: BIC = chi^2 + k ln n (Schwarz 1978), Delta BIC >= 6 "strong" (Kass & Raftery
+1995; Mangan et al. 2017), plus leave-one-operating-point-out validation (the fit on the
+other training points must improve the left-out one).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..parameters import BearingSpec
+from .compare import Calibration, PointData, cell_z, magnitude_change, predict, scored_mask
+from .simcache import STARTUP, simulate_channels
+
+__all__ = ["Effect", "CATALOGUE", "EFFECT_IDS", "screen", "compute_templates", "fit_candidate", "select",
+           "Verdict", "STRONG_BIC"]
+
+STRONG_BIC = 6.0
+#: above this cage-phase drift over the window [rad] a template is built in magnitudes
+PHASE_DRIFT_MAX = 0.3
+#: a named effect must explain at least this fraction of the chi^2 of the located cells
+LOCATED_GAIN_MIN = 0.2
+_Z = 10
+
+
+def _int_order(o):
+    return isinstance(o, (int, np.integer))
+
+
+@dataclass(frozen=True)
+class Effect:
+    """A candidate effect: one parameter theta mapped onto the engine (module table)."""
+
+    id: str
+    parameter: str
+    unit: str
+    apply: Callable[[BearingSpec, float], BearingSpec]
+    ref: float
+    bounds: tuple
+    frame: str
+    order: str
+    channels: str
+    scaling: str
+    signature: Callable[[tuple], bool]
+    separates: str = ""
+
+    def spec_at(self, spec: BearingSpec, theta: float) -> BearingSpec:
+        return self.apply(spec, theta)
+
+
+def _ball_dev(spec, th):
+    z = spec.geometry.n_balls
+    return spec.replace(**{"geometry.ball_diameter_deviation": tuple([th] + [0.0] * (z - 1))})
+
+
+def _cage_ch(c):
+    return c[0] in ("cage_y", "cage_z", "cage_orbit")
+
+
+CATALOGUE: tuple = (
+    Effect("cage_imbalance", "cage.imbalance", "m",
+           lambda s, th: s.replace(**{"cage.imbalance": th}), 2e-5, (0.0, 1e-4),
+           "cage", "+1x cage (forward whirl)", "cage_y/z, torque ripple",
+           "force m e w_c^2, load-independent",
+           lambda c: c[1] == "cage" and c[2] in (1, 2, "fwd1") and not str(c[2]).startswith("env"),
+           "speed sweep: amplitude grows as w_c^2"),
+    Effect("pocket_wear", "cage.pocket_clearance increase", "m",
+           lambda s, th: s.replace(**{"cage.pocket_clearance": s.cage.pocket_clearance + th}), 0.1e-3, (0.0, 0.25e-3),
+           "cage", "broadband orbit energy, impacts, speed jitter", "cage_y/z, cage_speed",
+           "threshold in gap ratio",
+           lambda c: _cage_ch(c) or c[0] == "cage_speed", "orbit size vs pocket/guide gap ratio"),
+    Effect("thermal_contraction", "materials.cage.expansion_coefficient increase", "1/K",
+           lambda s, th: s.replace(**{"materials.cage.expansion_coefficient":
+                                      s.materials.cage.expansion_coefficient + th}), 8e-5, (0.0, 1.5e-4),
+           "global", "orbit size, whirl regime, cage speed via contact angle", "all",
+           "follows temperature, not speed", lambda c: True, "a temperature sweep at fixed speed"),
+    Effect("gas_drag", "environment.drag_scale - 1", "-",
+           lambda s, th: s.replace(**{"environment.drag_scale": 1.0 + th}), 10.0, (0.0, 40.0),
+           "global", "cage slip below epicyclic", "cage_speed, torque", "rho (d_m w)^2",
+           lambda c: c[0] in ("cage_speed", "friction_torque") and c[2] == "DC",
+           "a gas-density (pressure) change at fixed speed"),
+    Effect("land_damping", "cage.land_damping", "N s/m",
+           lambda s, th: s.replace(**{"cage.land_damping": th}), 5.0, (0.0, 30.0),
+           "stationary", "orbit radius, whirl ratio, decay after impacts", "cage_y/z",
+           "viscosity / gap", _cage_ch, "decay of the orbit after an impact"),
+    Effect("traction_change", "traction.scale change", "-",
+           lambda s, th: s.replace(**{"traction.scale": max(0.01, s.traction.scale + th)}), -0.3, (-0.7, 0.7),
+           "global", "cage slip vs load", "cage_speed, torque", "load and temperature, not density",
+           lambda c: c[0] in ("cage_speed", "friction_torque") and c[2] == "DC",
+           "an axial-load sweep at fixed speed"),
+    Effect("ball_diameter_variation", "ball 1 diameter deviation", "m",
+           _ball_dev, 2e-6, (0.0, 6e-6),
+           "cage", "k x cage harmonics in vibration", "accel, cage_y/z", "load, weak speed",
+           lambda c: c[1] == "cage" and (_int_order(c[2]) or c[2] == "fwd1"), "a load sweep at fixed speed"),
+    Effect("raceway_waviness", "imperfections.outer_waviness_amplitude (order Z+1)", "m",
+           lambda s, th: s.replace(**{"imperfections.outer_waviness_amplitude": th,
+                                      "imperfections.outer_waviness_order": s.geometry.n_balls + 1}),
+           0.5e-6, (0.0, 3e-6),
+           "stationary (outer)", "k Z f_c", "accel", "waviness amplitude x stiffness",
+           lambda c: c[1] == "cage" and (c[0].startswith("outer_ring_accel") or c[0] == "friction_torque")
+           and ((_int_order(c[2]) and c[2] % _Z == 0) or str(c[2]).startswith("env")),
+           "envelope (impulsiveness) of the accel at BPFO"),
+    Effect("misalignment", "imperfections.outer_misalignment_y", "rad",
+           lambda s, th: s.replace(**{"imperfections.outer_misalignment_y": th}), 5e-4, (0.0, 3e-3),
+           "ring", "1x/2x, pocket-force pattern", "accel, cage", "tilt",
+           lambda c: c[1] in ("cage", "shaft") or c[2] == "DC", "a tilt-sensitive axial displacement probe"),
+    Effect("race_defect", "imperfections.outer_defect_depth at +y", "m",
+           lambda s, th: s.replace(**{"imperfections.outer_defect_depth": th, "imperfections.outer_defect_angle": 0.0}),
+           3e-6, (0.0, 15e-6),
+           "stationary (outer)", "BPFO in the envelope", "accel", "impulsive",
+           lambda c: c[0].startswith("outer_ring_accel") and (c[1] == "cage" or c[2].startswith("band")
+                                                             if isinstance(c[2], str) else c[1] == "cage"),
+           "the accel envelope spectrum (harmonics of BPFO)"),
+    Effect("gravity", "environment.gravity", "m/s^2",
+           lambda s, th: s.replace(**{"environment.gravity": th}), 9.81, (0.0, 30.0),
+           "stationary", "DC offset of the orbit", "cage_y", "speed^0, orientation",
+           lambda c: (c[0] in ("cage_y", "cage_z") and c[2] == "DC") or (c[0] == "cage_orbit"),
+           "rotating the housing (orientation) or a probe offset check at standstill"),
+)
+EFFECT_IDS = tuple(e.id for e in CATALOGUE)
+_BY_ID = {e.id: e for e in CATALOGUE}
+
+
+def effect(eid: str) -> Effect:
+    """The catalogue entry with id ``eid``."""
+    try:
+        return _BY_ID[eid]
+    except KeyError:
+        raise ValueError(f"unknown effect {eid!r}; catalogue ids: {list(EFFECT_IDS)}") from None
+
+
+def screen(located_cells: set) -> list:
+    """Candidates whose predicted signature covers at least one located cell, with the matched cells."""
+    out = []
+    for e in CATALOGUE:
+        hits = [c for c in located_cells if e.signature(c)]
+        if hits:
+            out.append((e.id, hits))
+    return out
+
+
+def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None) -> None:
+    """One engine run per point at theta_ref; stores T = c(theta_ref) - c_nom in ``p.templates``."""
+    from .compare import _sim_features, _vector
+
+    e = effect(eid)
+    for p in points:
+        if eid in p.templates:
+            continue
+        if progress:
+            progress(f"  template {eid} at {p.label}")
+        ch = simulate_channels(e.spec_at(p.spec, e.ref), p.op, p.window, STARTUP, cache_dir=cache_dir)
+        fs = _sim_features(ch, p.spec.geometry.n_balls)
+        if ch["_status"] != "ok":
+            p.templates[eid] = np.zeros_like(p.nom)
+            continue
+        ref = _vector(fs, p.cells)
+        drift = abs(fs.meta["cage_speed_mean"] - float(np.mean(p.sim_channels["cage_speed"]))) * p.window
+        if drift > PHASE_DRIFT_MAX:
+            p.templates[eid] = magnitude_change(p.nom, p.nom, ref, p.is_order)
+        else:
+            p.templates[eid] = ref - p.nom
+
+
+def _chi2(points, cal, eid, theta, roles=("train",), cells: set | None = None) -> float:
+    s = 0.0
+    for p in points:
+        if p.role not in roles:
+            continue
+        ex = None if (eid is None or theta == 0.0) else (theta / effect(eid).ref) * p.templates[eid]
+        z = cell_z(p, predict(p, cal, ex))
+        m = scored_mask(p)
+        if cells is not None:
+            m = m & np.array([(p.label, c) in cells for c in p.cells])
+        s += float(np.sum(z[m] ** 2))
+    return s
+
+
+def _overdispersion(train, cal) -> float:
+    """Robust overdispersion of the nominal fit: median(z^2) / 0.455 (the chi^2_1 median), >= 1."""
+    z2 = np.concatenate([cell_z(p, predict(p, cal))[scored_mask(p)] ** 2 for p in train])
+    return max(1.0, float(np.median(z2)) / 0.4549)
+
+
+def _chi2_point(p, cal, eid, theta) -> float:
+    return _chi2([p], cal, eid, theta, roles=(p.role,))
+
+
+def _profile(points, cal, eid, roles=("train",)):
+    e = effect(eid)
+    lo, hi = e.bounds
+    grid = np.unique(np.concatenate([np.linspace(lo, hi, 61), [0.0]]))
+    c = np.array([_chi2(points, cal, eid, th, roles) for th in grid])
+    k = int(np.argmin(c))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    fine = np.linspace(a, b, 21)
+    cf = np.array([_chi2(points, cal, eid, th, roles) for th in fine])
+    grid = np.concatenate([grid, fine])
+    c = np.concatenate([c, cf])
+    o = np.argsort(grid)
+    return grid[o], c[o]
+
+
+@dataclass
+class Fit:
+    """Fit of one candidate."""
+
+    id: str
+    theta: float
+    interval: tuple
+    chi2: float
+    chi2_null: float
+    n: int
+    delta_bic: float
+    loo_gain: float
+    heldout_gain: float
+    signature_hits: list = field(default_factory=list)
+    located_gain: float = 0.0
+    overdispersion: float = 1.0
+
+    @property
+    def passes(self) -> bool:
+        return self.delta_bic >= STRONG_BIC and self.loo_gain > 0.0 and self.located_gain >= LOCATED_GAIN_MIN
+
+    def to_dict(self) -> dict:
+        e = effect(self.id)
+        return {"id": self.id, "score": float(self.delta_bic), "delta_bic": float(self.delta_bic),
+                "loo_chi2_gain": float(self.loo_gain), "heldout_chi2_gain": float(self.heldout_gain),
+                "located_chi2_fraction_explained": float(self.located_gain),
+                "overdispersion": float(self.overdispersion),
+                "fitted_parameters": {"name": e.parameter, "value": float(self.theta),
+                                      "interval": [float(self.interval[0]), float(self.interval[1])],
+                                      "unit": e.unit},
+                "passes": bool(self.passes)}
+
+
+def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None) -> Fit:
+    """Fit theta of one candidate on the training points; BIC, LOO and held-out scores.
+
+    The chi^2 differences are divided by the overdispersion phi = max(1, median(z^2) / 0.455) (the
+    cells' model-form errors are correlated, so n cells hold less than n independent pieces
+    of evidence; quasi-likelihood, McCullagh & Nelder 1989, Sec. 9.2). ``located`` is a set
+    of (point label, cell) on which the located-chi^2 fraction explained is computed."""
+    train = [p for p in points if p.role == "train"]
+    n = sum(int(scored_mask(p).sum()) for p in train)
+    grid, c = _profile(points, cal, eid)
+    k = int(np.argmin(c))
+    th, cmin = float(grid[k]), float(c[k])
+    null = _chi2(points, cal, None, 0.0)
+    phi = _overdispersion(train, cal)
+    ok = c <= cmin + 2.71 * phi
+    idx = np.nonzero(ok)[0]
+    interval = (float(grid[idx[0]]), float(grid[idx[-1]]))
+    dbic = (null - cmin) / phi - math.log(max(n, 2))
+    lg = 0.0
+    if located:
+        l0 = _chi2(points, cal, None, 0.0, cells=located)
+        l1 = _chi2(points, cal, eid, th, cells=located)
+        lg = 1.0 - l1 / l0 if l0 > 0 else 0.0
+    # leave one training point out
+    loo = 0.0
+    if len(train) >= 2:
+        for p_out in train:
+            rest = [q for q in train if q is not p_out]
+            g2, c2 = _profile(rest, cal, eid)
+            t2 = float(g2[int(np.argmin(c2))])
+            loo += _chi2_point(p_out, cal, None, 0.0) - _chi2_point(p_out, cal, eid, t2)
+    held = [p for p in points if p.role == "heldout"]
+    hg = sum(_chi2_point(p, cal, None, 0.0) - _chi2_point(p, cal, eid, th) for p in held)
+    return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)
+
+
+def extra_for(points: list[PointData], eid: str, theta: float) -> dict:
+    """label -> complex cell change of the fitted effect."""
+    e = effect(eid)
+    return {p.label: (theta / e.ref) * p.templates[eid] for p in points}
+
+
+@dataclass
+class Verdict:
+    """named / ambiguous / none / unexplained, with the ranked candidates and the reasons."""
+
+    verdict: str
+    effect: str | None
+    fits: list
+    reason: str
+    tied: list = field(default_factory=list)
+    separating_measurement: str | None = None
+
+
+def _separating(points, cal, a: Fit, b: Fit) -> str:
+    ea, eb = effect(a.id), effect(b.id)
+    best = (0.0, None, None)
+    for p in points:
+        pa = predict(p, cal, (a.theta / ea.ref) * p.templates[a.id])
+        pb = predict(p, cal, (b.theta / eb.ref) * p.templates[b.id])
+        den = np.hypot(p.sig_meas, p.sig_form) + 1e-300
+        d = np.abs(pa - pb) / den
+        d[~scored_mask(p)] = 0
+        i = int(np.argmax(d))
+        if d[i] > best[0]:
+            best = (float(d[i]), p.label, p.cells[i])
+    msg = f"{a.id} vs {b.id}: {ea.separates} (for {a.id}) / {eb.separates} (for {b.id})"
+    if best[1] is not None:
+        from .locate import cell_name
+
+        msg += (f"; among the recorded cells they differ most in {cell_name(best[2])} at {best[1]} "
+                f"({best[0]:.1f} noise levels): a longer record there would separate them")
+    return msg
+
+
+def select(points: list[PointData], cal: Calibration, fits: list, located: bool) -> Verdict:
+    """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`)."""
+    fits = sorted(fits, key=lambda f: (f.passes, f.delta_bic), reverse=True)
+    passing = [f for f in fits if f.passes]
+    if not passing:
+        if located:
+            why = ("the located cells are significant but no catalogue candidate reaches Delta BIC >= 6 "
+                   f"with a positive leave-one-point-out gain and >= {100 * LOCATED_GAIN_MIN:.0f} % of the "
+                   "located cells' chi^2 explained")
+            return Verdict("unexplained", None, fits, why)
+        return Verdict("none", None, fits, "no cell is significant after false-discovery control "
+                                           "and no candidate is supported")
+    best = passing[0]
+    tied = [f for f in passing[1:] if f.delta_bic >= best.delta_bic - STRONG_BIC]
+    if tied:
+        sep = _separating(points, cal, best, tied[0])
+        why = (f"{best.id} (Delta BIC {best.delta_bic:.1f}) and {', '.join(t.id for t in tied)} "
+               f"(Delta BIC {', '.join(f'{t.delta_bic:.1f}' for t in tied)}) are within {STRONG_BIC:g} of each other")
+        return Verdict("ambiguous", None, fits, why, [best.id] + [t.id for t in tied], sep)
+    nxt = passing[1].delta_bic if len(passing) > 1 else (fits[1].delta_bic if len(fits) > 1 else float("nan"))
+    why = (f"{best.id}: Delta BIC {best.delta_bic:.1f} over the nominal model (>= {STRONG_BIC:g}, strong), "
+           f"leave-one-point-out chi^2 gain {best.loo_gain:.1f} > 0, explains {100 * best.located_gain:.0f} % of "
+           f"the located cells' chi^2; next candidate Delta BIC {nxt:.1f}")
+    return Verdict("named", best.id, fits, why)

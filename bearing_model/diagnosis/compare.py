@@ -1,0 +1,336 @@
+"""Nominal comparison: simulate each run's operating point and calibrate nuisances on training runs.
+
+For every run the nominal model (7204AC + the run's overrides, at the run's ambient
+temperature) is simulated for ``STARTUP`` + the record length (capped at ``MAX_WINDOW``),
+and both records are reduced to the same cells (:mod:`.features`). Alongside the nominal run
+a small *form ensemble* is simulated at each point: the model with another traction
+integration (``traction.strips`` 3), clearances +10 % (pocket, guide, radial) and traction
+x0.85 / x1.15. It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the
+model-form uncertainty sigma_form of every cell, the root-sum-square departure of the members
+that are not calibrated (independent departures that a real bearing has all at once) (Kennedy & O'Hagan 2001: a discrepancy allowance, so that calibration does
+not have to absorb it), floored at ``FORM_FLOOR`` x |nominal|.
+
+Calibrated on the training runs only (so that a held-out point cannot be absorbed):
+
+* sensor gain of ``cage_y``, ``cage_z``, ``friction_torque``, ``outer_ring_accel_y/z``,
+  within [0.95, 1.05]: weighted median of measured/simulated amplitude over well-determined
+  cells (sigma_total < 20 % of the amplitude);
+* sensor offset of ``cage_y`` and ``cage_z`` (probe gap), within +/- 100 um: mean DC residual;
+* ``traction.scale`` within [0.8, 1.2] (the uncertain nominal parameter; Table 1 traction
+  data scatter about +/-20 %): minimum of the chi^2 of all scored training cells plus a
+  Gaussian prior N(1, 0.1^2), through the magnitude-domain sensitivity of the two traction
+  members;
+* probe runout at 1x cage on the y probe: removed per run by the runout-free forward
+  component c_{+1} - conj(c_{-1}) (:mod:`.features`); the cells it masks (cage_y 1x cage,
+  orbit +1 and -1) are not scored.
+* delay: not needed; every cell is a magnitude (order cells) or a mean/band RMS, which a
+  pure delay does not change. Stated, not estimated.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..parameters import BearingSpec, OperatingPoint
+from .features import FeatureSet, extract_features
+from .recording import Run, operating_point_for_run, spec_for_run
+from .simcache import STARTUP, simulate_channels
+
+__all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "ENSEMBLE", "PointData", "Calibration",
+           "point_label", "prepare_points", "calibrate", "predict", "cell_z", "choose_roles"]
+
+MAX_WINDOW = 0.08  #: longest analysed window [s]
+FORM_FLOOR = 0.05  #: relative floor of the model-form uncertainty [-]
+GAIN_CHANNELS = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
+GAIN_BOUNDS = (0.95, 1.05)
+OFFSET_CHANNELS = ("cage_y", "cage_z")
+OFFSET_BOUND = 100e-6  #: [m]
+TRACTION_BOUNDS = (0.8, 1.2)
+TRACTION_PRIOR_SD = 0.1
+#: cells masked by the y-probe runout nuisance (not scored)
+MASKED_CELLS = {("cage_y", "cage", 1), ("cage_orbit", "cage", 1), ("cage_orbit", "cage", -1)}
+#: form ensemble (dotted path -> value or ("x", factor)); the two traction members give the sensitivity
+ENSEMBLE = (
+    ("strips3", {"traction.strips": 3}),
+    ("pocket+10%", {"cage.pocket_clearance": ("x", 1.10)}),
+    ("guide+10%", {"cage.guide_clearance": ("x", 1.10)}),
+    ("radial+10%", {"geometry.radial_clearance": ("x", 1.10)}),
+    ("traction0.85", {"traction.scale": ("x", 0.85)}),
+    ("traction1.15", {"traction.scale": ("x", 1.15)}),
+)
+
+
+def point_label(op: OperatingPoint, temperature: float | None = None) -> str:
+    """Short label of an operating point, e.g. ``15000rpm/1000N``."""
+    from ..parameters import rad_s_to_rpm
+
+    s = f"{rad_s_to_rpm(op.shaft_speed):.0f}rpm/{op.axial_load:.0f}N"
+    if temperature is not None:
+        s += f"/{temperature:.0f}K"
+    return s
+
+
+def resolve(spec: BearingSpec, changes: dict) -> BearingSpec:
+    """Apply dotted changes where ("x", f) means "f times the current value"."""
+    out = {}
+    for k, v in changes.items():
+        if isinstance(v, tuple) and len(v) == 2 and v[0] == "x":
+            g, n = k.split(".", 1)
+            cur = getattr(getattr(spec, g), n) if g != "materials" else \
+                getattr(getattr(spec.materials, n.split(".")[0]), n.split(".")[1])
+            out[k] = cur * v[1]
+        else:
+            out[k] = v
+    return spec.replace(**out)
+
+
+@dataclass
+class PointData:
+    """One run reduced to cells: measurement, nominal prediction, sensitivities, noise levels.
+
+    Complex arrays hold order-cell coefficients; real cells (DC, bands) are stored as complex
+    with zero imaginary part. ``is_order`` marks the cells compared as magnitudes.
+    """
+
+    run: Run
+    spec: BearingSpec
+    op: OperatingPoint
+    label: str
+    window: float
+    cells: list
+    is_order: np.ndarray
+    meas: np.ndarray
+    sig_meas: np.ndarray
+    nom: np.ndarray
+    J_traction: np.ndarray
+    sig_form: np.ndarray
+    role: str = "train"
+    meas_features: FeatureSet | None = None
+    sim_channels: dict | None = None
+    templates: dict = field(default_factory=dict)
+
+    def index(self, cell) -> int:
+        return self.cells.index(cell)
+
+
+def magnitude_change(nom: np.ndarray, a: np.ndarray, b: np.ndarray, is_order: np.ndarray) -> np.ndarray:
+    """Complex change along the nominal phase whose magnitude is |b| - |a| (order cells);
+    b - a for real cells. Where |nom| is ~0 the complex difference is used."""
+    d_mag = np.abs(b) - np.abs(a)
+    unit = np.where(np.abs(nom) > 0, nom / np.where(np.abs(nom) > 0, np.abs(nom), 1.0), 1.0)
+    return np.where(is_order, unit * d_mag, (b - a).real + 0j)
+
+
+def _vector(fs: FeatureSet, cells) -> np.ndarray:
+    return np.array([complex(fs.value[c]) for c in cells])
+
+
+def _sim_features(ch: dict, n_balls: int) -> FeatureSet:
+    return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls)
+
+
+def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[FeatureSet, list]:
+    warn = []
+    t = run.t
+    shaft = run.channels.get("shaft_speed")
+    if shaft is None:
+        shaft = np.full(t.size, float(run.conditions["shaft_speed_rpm"]) * 2 * math.pi / 60.0)
+        warn.append(f"{run.name}: no shaft_speed channel; the shaft phase uses the nominal speed")
+    cage = run.channels.get("cage_speed")
+    if cage is None:
+        cage = np.full(t.size, sim_cage_speed)
+        warn.append(f"{run.name}: no cage_speed channel; the cage phase uses the simulated mean cage speed "
+                    "(cage-frame cells are then less sharp)")
+    fs = extract_features(t, run.channels, cage, shaft, n_balls)
+    # white-noise floor from the stated noise_rms
+    w = np.hanning(t.size)
+    fac = math.sqrt(np.sum(w * w)) / np.sum(w)
+    for cell in fs.value:
+        ch = cell[0]
+        nr = run.noise_rms.get(ch)
+        if ch == "cage_orbit" and "cage_y" in run.noise_rms:
+            nr = math.hypot(run.noise_rms.get("cage_y", 0.0), run.noise_rms.get("cage_z", 0.0))
+        if nr is None:
+            continue
+        if cell[1] == "stationary" and str(cell[2]).startswith("band:"):
+            # remove the white-noise power that falls in the band (noise_rms known)
+            lo, hi = (float(x) for x in cell[2][5:-2].split("-"))
+            nb2 = nr * nr * (hi - lo) / (0.5 * fs.meta["fs"])
+            fs.value[cell] = math.sqrt(max(float(np.real(fs.value[cell])) ** 2 - nb2, 0.0))
+            floor = nr * math.sqrt((hi - lo) / (0.5 * fs.meta["fs"])) / math.sqrt(2.0 * t.size * (hi - lo) / fs.meta["fs"])
+        elif cell[1] == "stationary":
+            floor = nr / math.sqrt(t.size)
+        elif ch == "cage_orbit":
+            floor = nr * fac * (math.sqrt(2.0) if cell[2] == "fwd1" else 1.0)
+        else:
+            floor = 2.0 * nr * fac
+        fs.sigma[cell] = max(fs.sigma[cell], floor)
+    return fs, warn
+
+
+def prepare_points(runs: list[Run], cache_dir=None, progress=None) -> tuple[list[PointData], list[str]]:
+    """Simulate the nominal model and its form ensemble at every run's operating point."""
+    points, warns = [], []
+    for i, run in enumerate(runs):
+        spec = spec_for_run(run)
+        op = operating_point_for_run(run)
+        window = min(MAX_WINDOW, float(run.t[-1] - run.t[0]))
+        if window < 0.02:
+            from .recording import RecordingError
+
+            raise RecordingError(f"{run.csv_path}: time: a record of at least 0.02 s expected, got {window:.4g} s")
+        z = spec.geometry.n_balls
+        if progress:
+            progress(f"nominal run {i + 1}/{len(runs)} ({run.name}, {point_label(op)})")
+        ch = simulate_channels(spec, op, window, STARTUP, cache_dir=cache_dir)
+        if ch["_status"] != "ok":
+            warns.append(f"{run.name}: nominal simulation stopped: {ch['_status']}")
+        nomf = _sim_features(ch, z)
+        # analyse the same length of record as simulated (the first `window` seconds)
+        sel = run.t <= run.t[0] + window + 1e-12
+        sub = Run(run.name, run.t[sel], {k: v[sel] for k, v in run.channels.items()}, {}, run.meta,
+                  run.conditions, run.noise_rms, run.warnings, run.csv_path, run.json_path)
+        measf, w = _measured_features(sub, z, float(np.mean(ch["cage_speed"])))
+        warns += w
+        cells = [c for c in nomf.value if c in measf.value]
+        ens = []
+        for name, changes in ENSEMBLE:
+            if progress:
+                progress(f"  form ensemble {name} at {point_label(op)}")
+            ce = simulate_channels(resolve(spec, changes), op, window, STARTUP, cache_dir=cache_dir)
+            ens.append((name, _vector(_sim_features(ce, z), cells)))
+        nom = _vector(nomf, cells)
+        ed = dict(ens)
+        is_order0 = np.array([c[1] in ("cage", "shaft") for c in cells])
+        # magnitude-domain sensitivity (traction moves the cage speed, so the phase of an
+        # order coefficient drifts over the window): expressed along the nominal phase
+        J = magnitude_change(nom, ed["traction0.85"], ed["traction1.15"], is_order0) / (0.30 * spec.traction.scale)
+        is_order = np.array([c[1] in ("cage", "shaft") for c in cells])
+        mag = lambda v: np.where(is_order, np.abs(v), v.real)  # noqa: E731
+        dev = np.array([mag(v) - mag(nom) for n, v in ens if not n.startswith("traction")])
+        # root-sum-square over the members: the truth departs in all of them at once
+        sig_form = np.sqrt(np.sum(dev ** 2, axis=0))
+        sig_form = np.maximum(sig_form, FORM_FLOOR * np.abs(mag(nom)))
+        pd = PointData(run=run, spec=spec, op=op, label=point_label(op), window=window, cells=cells,
+                       is_order=is_order, meas=_vector(measf, cells),
+                       sig_meas=np.array([measf.sigma[c] for c in cells]), nom=nom, J_traction=J,
+                       sig_form=sig_form, meas_features=measf, sim_channels=ch)
+        points.append(pd)
+    return points, warns
+
+
+def choose_roles(points: list[PointData]) -> None:
+    """Hold out an extrapolated point (highest speed, highest load) and an interior point.
+
+    With fewer than 4 points nothing is held out (all train)."""
+    for p in points:
+        p.role = "train"
+    if len(points) < 4:
+        return
+    key = [(p.op.shaft_speed, p.op.axial_load) for p in points]
+    ext = int(np.argmax([k[0] * 1e6 + k[1] for k in key]))
+    speeds = sorted({k[0] for k in key})
+    interior = [i for i, k in enumerate(key) if i != ext and speeds[0] < k[0] < speeds[-1]]
+    if not interior:
+        interior = [i for i in range(len(points)) if i != ext]
+    loads = [key[i][1] for i in interior]
+    itr = interior[int(np.argmax(loads))]
+    points[ext].role = "heldout"
+    points[itr].role = "heldout"
+
+
+@dataclass
+class Calibration:
+    """Nuisance and nominal-parameter calibration (from training runs only)."""
+
+    gains: dict = field(default_factory=dict)
+    offsets: dict = field(default_factory=dict)
+    traction_scale: float = 1.0
+    bounds: dict = field(default_factory=lambda: {"gain": GAIN_BOUNDS, "offset_m": (-OFFSET_BOUND, OFFSET_BOUND),
+                                                  "traction.scale": TRACTION_BOUNDS})
+
+    def to_dict(self) -> dict:
+        return {"gains": self.gains, "offsets_m": self.offsets, "traction.scale": self.traction_scale,
+                "bounds": {k: list(v) for k, v in self.bounds.items()},
+                "delay": "not estimated (features are delay-invariant)",
+                "probe_runout": "removed per run (y-probe runout, c+1 - conj(c-1))"}
+
+
+def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> np.ndarray:
+    """Predicted measured cell values (magnitude for order cells, value for real cells)."""
+    c = p.nom + (cal.traction_scale - p.spec.traction.scale) * p.J_traction
+    if extra is not None:
+        c = c + extra
+    v = np.where(p.is_order, np.abs(c), c.real)
+    g = np.array([cal.gains.get(cell[0], cal.gains.get("cage_y" if cell[0] == "cage_orbit" else "", 1.0))
+                  for cell in p.cells])
+    v = v * g
+    off = np.array([cal.offsets.get(cell[0], 0.0) if cell[2] == "DC" else 0.0 for cell in p.cells])
+    return v + off
+
+
+def measured(p: PointData) -> np.ndarray:
+    """Measured cell values (magnitude for order cells)."""
+    return np.where(p.is_order, np.abs(p.meas), p.meas.real)
+
+
+def cell_z(p: PointData, pred: np.ndarray) -> np.ndarray:
+    """Signed residual of each cell in units of its total noise level (Gaussian approximation).
+
+    Order cells compare the debiased measured amplitude sqrt(max(m^2 - s^2, 0)) with the
+    prediction; real cells the value."""
+    m = measured(p)
+    s = p.sig_meas
+    mdeb = np.where(p.is_order, np.sqrt(np.maximum(m * m - s * s, 0.0)), m)
+    den = np.where(p.is_order, np.sqrt(0.5 * s * s + p.sig_form ** 2), np.sqrt(s * s + p.sig_form ** 2))
+    return (mdeb - pred) / np.maximum(den, 1e-300)
+
+
+def scored_mask(p: PointData) -> np.ndarray:
+    """Cells that are scored (not masked by the runout nuisance)."""
+    return np.array([c not in MASKED_CELLS for c in p.cells])
+
+
+def calibrate(points: list[PointData]) -> Calibration:
+    """Calibrate gains, offsets and traction.scale on the training points (module doc)."""
+    train = [p for p in points if p.role == "train"]
+    cal = Calibration()
+    # 1) traction.scale: all scored training cells, Gaussian prior N(1, 0.1^2), bounded
+    grid = np.linspace(*TRACTION_BOUNDS, 41)
+    cost = []
+    for s_ in grid:
+        tmp = Calibration(traction_scale=float(s_))
+        r = sum(float(np.sum(cell_z(p, predict(p, tmp))[scored_mask(p)] ** 2)) for p in train)
+        cost.append(r + ((s_ - 1.0) / TRACTION_PRIOR_SD) ** 2)
+    cal.traction_scale = float(grid[int(np.argmin(cost))])
+    # 2) gains: weighted median of measured/predicted over well-determined AC cells
+    for ch in GAIN_CHANNELS:
+        ratios, weights = [], []
+        for p in train:
+            pr = predict(p, cal)
+            m = measured(p)
+            for i, cell in enumerate(p.cells):
+                if cell[0] != ch or cell[2] == "DC" or cell in MASKED_CELLS:
+                    continue
+                tot = math.hypot(p.sig_meas[i], p.sig_form[i])
+                if pr[i] > 0 and m[i] > 0 and tot < 0.2 * pr[i]:
+                    ratios.append(m[i] / pr[i])
+                    weights.append((pr[i] / tot) ** 2)
+        if ratios:
+            o = np.argsort(ratios)
+            cw = np.cumsum(np.array(weights)[o])
+            g = float(np.array(ratios)[o][np.searchsorted(cw, 0.5 * cw[-1])])
+            cal.gains[ch] = float(np.clip(g, *GAIN_BOUNDS))
+    # 3) offsets: mean DC residual of the probes
+    for ch in OFFSET_CHANNELS:
+        res = []
+        for p in train:
+            cell = (ch, "stationary", "DC")
+            if cell in p.cells:
+                i = p.index(cell)
+                res.append(measured(p)[i] - predict(p, cal)[i])
+        if res:
+            cal.offsets[ch] = float(np.clip(np.mean(res), -OFFSET_BOUND, OFFSET_BOUND))
+    return cal

@@ -1,0 +1,186 @@
+"""Signal features in three frames: the cells that ``locate`` scores and ``catalogue`` fits.
+
+A *cell* is (channel, frame, order/band). Frames (diagnosis.md, "Signatures"):
+
+* ``stationary``: the mean (``"DC"``) and the RMS in frequency bands (``"band:lo-hi"`` in Hz).
+* ``cage``: complex order coefficients against the cage phase, integrated from the
+  *measured* cage speed (the cage slips, so the nominal FTF would smear the orders).
+* ``shaft``: complex order coefficients against the shaft phase.
+
+For the cage orbit the complex signal r = cage_y + i cage_z is decomposed with signed orders
+(+k forward whirl, -k backward). A runout on one probe (a cage surface that is not round)
+appears as equal +1 and -1 components with conjugate phases, c_{+1} = conj(c_{-1}), whatever
+the unknown phase origin; ``orbit_fwd1`` is the forward 1x component with that removed,
+c_{+1} - conj(c_{-1}) (the runout nuisance removed per run, see compare.py).
+
+Order coefficients use a Hann window in the phase domain (McFadden 1987 synchronous
+averaging without resampling): c_k = 2 sum(w x e^{-i k theta}) / sum(w) for real x (a
+single-sided amplitude), c_k = sum(w r e^{-i k theta}) / sum(w) for complex r.
+The noise level of an order cell is the incoherent level at the half orders k +/- 0.5 in the
+same record (the local noise floor, Randall & Antoni 2011); of the DC and band cells it is
+the batch-means standard error over 4 blocks.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["CAGE_ORDERS", "SHAFT_ORDERS", "BANDS", "ORBIT_ORDERS", "FeatureSet", "extract_features",
+           "SCALAR_CHANNELS", "channel_unit"]
+
+#: cage orders scored on scalar channels (1..2Z+2 for Z = 10)
+CAGE_ORDERS = tuple(range(1, 23))
+#: shaft orders scored
+SHAFT_ORDERS = (1, 2, 3, 4)
+#: signed cage orders of the orbit r = y + i z
+ORBIT_ORDERS = (-3, -2, -1, 1, 2, 3)
+#: stationary bands [Hz] (kept below 8 kHz: sensor bandwidths are rarely known better)
+BANDS = ((20.0, 500.0), (500.0, 2000.0), (2000.0, 8000.0))
+#: channels with order/DC/band features (the orbit is handled apart)
+SCALAR_CHANNELS = ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y",
+                   "outer_ring_accel_z")
+_UNITS = {"cage_y": "m", "cage_z": "m", "cage_orbit": "m", "cage_speed": "rad/s", "shaft_speed": "rad/s",
+          "friction_torque": "N m", "outer_ring_accel_y": "m/s^2", "outer_ring_accel_z": "m/s^2",
+          "temperature": "K"}
+
+
+def channel_unit(ch: str) -> str:
+    """SI unit of a channel's features."""
+    return _UNITS.get(ch, "-")
+
+
+@dataclass
+class FeatureSet:
+    """Features of one record: complex (or real) values and noise levels per cell.
+
+    ``value[cell]`` is complex for order cells (phase against the record's own phase origin),
+    real for DC and band cells; ``sigma[cell]`` is the 1-sigma noise level of ``|value|``
+    (or of the value for DC/bands) in the channel's unit.
+    """
+
+    value: dict = field(default_factory=dict)
+    sigma: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def magnitude(self, cell) -> float:
+        """|value| for order cells, the value itself for DC/band cells."""
+        v = self.value[cell]
+        return float(abs(v)) if _is_order(cell) else float(np.real(v))
+
+
+def _is_order(cell) -> bool:
+    return cell[1] in ("cage", "shaft")
+
+
+def _phase(t: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """Phase [rad] integrated from an angular speed [rad/s] (trapezoidal)."""
+    th = np.zeros_like(t)
+    th[1:] = np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))
+    return th
+
+
+def _order_coeffs(x: np.ndarray, theta: np.ndarray, orders, w: np.ndarray, complex_signal: bool):
+    sw = w.sum()
+    out = {}
+    for k in orders:
+        c = np.sum(w * x * np.exp(-1j * k * theta)) / sw
+        out[k] = c if complex_signal else 2.0 * c
+    return out
+
+
+def _noise_at(x, theta, k, w, complex_signal):
+    """Incoherent amplitude level near order k: RMS of |c| at k +/- 0.5 and k +/- 0.75."""
+    offs = (-0.75, -0.5, 0.5, 0.75)
+    vals = []
+    for d in offs:
+        kk = k + d
+        if not complex_signal and kk <= 0.25:
+            continue
+        c = np.sum(w * x * np.exp(-1j * kk * theta)) / w.sum()
+        vals.append(abs(c if complex_signal else 2 * c))
+    return float(np.sqrt(np.mean(np.square(vals)))) if vals else 0.0
+
+
+def _band_rms(x: np.ndarray, fs: float, lo: float, hi: float) -> float:
+    X = np.fft.rfft((x - x.mean()) * np.hanning(x.size))
+    f = np.fft.rfftfreq(x.size, 1.0 / fs)
+    win_pow = np.mean(np.hanning(x.size) ** 2)
+    sel = (f >= lo) & (f < hi)
+    p = 2.0 * np.sum(np.abs(X[sel]) ** 2) / (x.size ** 2 * win_pow)
+    return float(math.sqrt(max(p, 0.0)))
+
+
+def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft_speed: np.ndarray,
+                     n_balls: int = 10) -> FeatureSet:
+    """Features of one record.
+
+    Args:
+        t: sample times [s] (uniform).
+        signals: channel name -> samples (SI); any subset of the standard channels.
+        cage_speed, shaft_speed: angular speeds [rad/s] that define the cage and shaft phases.
+        n_balls: Z (for the envelope order Z).
+    """
+    t = np.asarray(t, float)
+    n = t.size
+    if n < 64:
+        raise ValueError(f"record has {n} samples; at least 64 are needed for features")
+    fs = (n - 1) / (t[-1] - t[0])
+    th_c = _phase(t, np.asarray(cage_speed, float))
+    th_s = _phase(t, np.asarray(shaft_speed, float))
+    w = np.hanning(n)
+    fsz = FeatureSet()
+    fsz.meta = {"fs": fs, "duration": float(t[-1] - t[0]), "cage_speed_mean": float(np.mean(cage_speed)),
+                "shaft_speed_mean": float(np.mean(shaft_speed)),
+                "cage_revs": float(th_c[-1] / (2 * math.pi))}
+    blocks = np.array_split(np.arange(n), 4)
+    for ch in SCALAR_CHANNELS:
+        if ch not in signals:
+            continue
+        x = np.asarray(signals[ch], float)
+        m = float(np.mean(x))
+        bm = np.array([x[b].mean() for b in blocks])
+        fsz.value[(ch, "stationary", "DC")] = m
+        fsz.sigma[(ch, "stationary", "DC")] = float(np.std(bm, ddof=1) / 2.0)
+        xa = x - m
+        for lo, hi in BANDS:
+            if hi > 0.5 * fs:
+                continue
+            cell = (ch, "stationary", f"band:{lo:g}-{hi:g}Hz")
+            fsz.value[cell] = _band_rms(xa, fs, lo, hi)
+            br = np.array([_band_rms(xa[b], fs, lo, hi) for b in blocks])
+            fsz.sigma[cell] = float(np.std(br, ddof=1) / 2.0)
+        for frame, th, orders in (("cage", th_c, CAGE_ORDERS), ("shaft", th_s, SHAFT_ORDERS)):
+            co = _order_coeffs(xa, th, orders, w, False)
+            for k, c in co.items():
+                fsz.value[(ch, frame, k)] = c
+                fsz.sigma[(ch, frame, k)] = _noise_at(xa, th, k, w, False)
+        if ch.startswith("outer_ring_accel"):
+            # envelope at the ball-pass order Z (BPFO, outer ring fixed): band 2-10 kHz
+            X = np.fft.rfft(xa)
+            f = np.fft.rfftfreq(n, 1.0 / fs)
+            X[(f < 2000.0) | (f > 10000.0)] = 0.0
+            env = np.abs(_analytic(np.fft.irfft(X, n)))
+            env = env - env.mean()
+            for q in (1, 2):
+                cell = (ch, "cage", f"env:{q * n_balls}")
+                fsz.value[cell] = _order_coeffs(env, th_c, [q * n_balls], w, False)[q * n_balls]
+                fsz.sigma[cell] = _noise_at(env, th_c, q * n_balls, w, False)
+    if "cage_y" in signals and "cage_z" in signals:
+        r = np.asarray(signals["cage_y"], float) + 1j * np.asarray(signals["cage_z"], float)
+        r = r - r.mean()
+        co = _order_coeffs(r, th_c, ORBIT_ORDERS, w, True)
+        for k, c in co.items():
+            fsz.value[("cage_orbit", "cage", k)] = c
+            fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, th_c, k, w, True)
+        cell = ("cage_orbit", "cage", "fwd1")
+        fsz.value[cell] = co[1] - np.conj(co[-1])
+        fsz.sigma[cell] = math.sqrt(2.0) * fsz.sigma[("cage_orbit", "cage", 1)]
+    return fsz
+
+
+def _analytic(x: np.ndarray) -> np.ndarray:
+    from scipy.signal import hilbert
+
+    return hilbert(x)

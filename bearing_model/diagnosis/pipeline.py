@@ -1,0 +1,156 @@
+"""``diagnose(folder, out_dir)``: recording set -> located mismatch -> verdict -> report.
+
+Steps (each module's doc gives the details):
+
+1. read and validate the recording set (:mod:`.recording`);
+2. simulate every operating point with the nominal model and its form ensemble; hold out an
+   extrapolated and an interior point; calibrate nuisances and ``traction.scale`` on the
+   training points only (:mod:`.compare`);
+3. locate: score every cell against its noise with BH false-discovery control (:mod:`.locate`);
+4. screen the catalogue against the located cells, fit the plausible candidates through
+   linearised templates, select by BIC + leave-one-point-out (:mod:`.catalogue`);
+5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
+6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .catalogue import compute_templates, extra_for, fit_candidate, screen, select, effect
+from .compare import calibrate, choose_roles, measured, predict, prepare_points, scored_mask
+from .locate import locate, summarize_cells
+from .recording import read_recording_set
+
+__all__ = ["diagnose", "nrmse_table"]
+
+
+def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
+    """NRMSE per channel and role, before (nominal) and after (with ``extra``).
+
+    NRMSE_ch = ||m - p|| / ||m|| over the channel's scored cells (magnitudes; DC cells excluded
+    since offsets are calibrated), and the same over the located cells only."""
+    acc: dict = {}
+    for p in points:
+        m = measured(p)
+        b = predict(p, cal)
+        a = predict(p, cal, None if extra is None else extra.get(p.label))
+        sm = scored_mask(p)
+        for i, c in enumerate(p.cells):
+            if not sm[i] or c[2] == "DC":
+                continue
+            for key in ((p.role, c[0]),) + (((p.role, "located"),) if c in located_cells else ()):
+                d = acc.setdefault(key, [0.0, 0.0, 0.0])
+                d[0] += (m[i] - b[i]) ** 2
+                d[1] += (m[i] - a[i]) ** 2
+                d[2] += m[i] ** 2
+    out: dict = {}
+    for (role, ch), (eb, ea, mm) in acc.items():
+        if mm <= 0:
+            continue
+        nb, na = math.sqrt(eb / mm), math.sqrt(ea / mm)
+        out.setdefault(role, {})[ch] = {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0}
+    return out
+
+
+def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: bool = True) -> dict:
+    """Diagnose the recording set in ``folder``; write ``verdict.json`` (and the report) to ``out_dir``.
+
+    Returns the verdict dict (keys ``verdict``, ``effect``, ``candidates``, ``parameter``,
+    ``located`` and more)."""
+    t0 = time.time()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def say(msg):
+        if progress:
+            print(f"[diagnose {time.time() - t0:6.1f} s] {msg}", flush=True)
+
+    runs = read_recording_set(folder)
+    say(f"read {len(runs)} runs from {folder}")
+    warns = [w for r in runs for w in r.warnings]
+    points, w2 = prepare_points(runs, cache_dir=cache_dir, progress=say)
+    warns += w2
+    choose_roles(points)
+    cal = calibrate(points)
+    say(f"calibrated on {sum(p.role == 'train' for p in points)} training points: traction.scale "
+        f"{cal.traction_scale:.3f}, gains {', '.join(f'{k} {v:.3f}' for k, v in cal.gains.items())}")
+    loc = locate(points, cal)
+    train_cells = loc.located_cells(("train",))
+    say(f"located {len(loc.discoveries)} cells ({len(train_cells)} distinct on training points)")
+    fits = []
+    plausible = screen(train_cells) if train_cells else []
+    say(f"plausible candidates: {[p[0] for p in plausible]}")
+    loc_pairs = {(d["operating_point"], (d["channel"], d["frame"], d["order"])) for d in loc.discoveries
+                 if d["role"] == "train"}
+    for eid, hits in plausible:
+        compute_templates(points, eid, cache_dir=cache_dir, progress=None)
+        fits.append(fit_candidate(points, cal, eid, hits, loc_pairs))
+        f = fits[-1]
+        say(f"  {eid}: theta {f.theta:.3g} {effect(eid).unit}, Delta BIC {f.delta_bic:.1f}, LOO gain "
+            f"{f.loo_gain:.1f}, located explained {100 * f.located_gain:.0f} % (phi {f.overdispersion:.2f})")
+    v = select(points, cal, fits, bool(train_cells))
+    extra = None
+    if v.effect is not None:
+        best = next(f for f in v.fits if f.id == v.effect)
+        extra = extra_for(points, best.id, best.theta)
+    disc = None
+    if v.verdict == "unexplained":
+        from .discrepancy import fit_discrepancy
+
+        disc = fit_discrepancy(points, cal, loc)
+        extra = disc.get("extra")
+    all_cells = loc.located_cells(("train", "heldout"))
+    nr = nrmse_table(points, cal, extra, all_cells)
+    after = locate(points, cal, extra=extra) if extra is not None else None
+    located = [{"channel": d["channel"], "frame": d["frame"], "order": d["order"],
+                "operating_point": d["operating_point"], "role": d["role"], "p": d["p"]} for d in loc.discoveries]
+    param = None
+    if v.effect is not None:
+        best = next(f for f in v.fits if f.id == v.effect)
+        e = effect(best.id)
+        param = {"name": e.parameter, "value": best.theta, "interval": list(best.interval), "unit": e.unit}
+    held = nr.get("heldout", {})
+    res = {
+        "verdict": v.verdict,
+        "effect": v.effect,
+        "candidates": [f.to_dict() for f in v.fits],
+        "parameter": param,
+        "located": located,
+        "located_summary": summarize_cells(loc),
+        "reason": v.reason,
+        "tied": v.tied,
+        "separating_measurement": v.separating_measurement,
+        "discrepancy": None if disc is None else {k: val for k, val in disc.items() if k != "extra"},
+        "calibration": cal.to_dict(),
+        "points": [{"label": p.label, "role": p.role, "run": p.run.name, "window_s": p.window} for p in points],
+        "nrmse": {"per_role": nr, "gain_located": held.get("located", {}).get("gain"),
+                  "worst_channel_change": (min((d["gain"] for k, d in held.items() if k != "located"), default=None))},
+        "located_after_fit": None if after is None else len(after.discoveries),
+        "warnings": warns,
+        "wall_time_s": time.time() - t0,
+    }
+    (out / "verdict.json").write_text(json.dumps(res, indent=2, default=_json_default))
+    if report:
+        from .report import write_report
+
+        write_report(out, res, points, cal, loc, after, extra)
+        say(f"report written to {out / 'report.md'}")
+    say(f"verdict: {v.verdict} {v.effect or ''} ({v.reason})")
+    return res
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (set, tuple)):
+        return list(o)
+    return str(o)

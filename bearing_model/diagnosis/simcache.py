@@ -1,0 +1,105 @@
+"""Engine runs for the diagnosis, as recorded channels, with an on-disk cache.
+
+:func:`simulate_channels` runs :func:`bearing_model.simulate.simulate` from the static start
+for ``startup + window`` seconds and returns the last ``window`` seconds as the channels of
+the recording format (recording-format.md), in SI:
+
+* ``cage_y``, ``cage_z`` [m], ``cage_speed``, ``shaft_speed`` [rad/s], ``friction_torque`` [N m];
+* ``outer_ring_accel_y/z`` [m/s^2]: the engine has no housing, so the housing acceleration
+  is taken as a = -(F - mean F) / m_h from the bearing reaction on the inner ring F
+  (``ring_Fy``, ``ring_Fz``; the outer ring carries -F), for a rigid housing of mass
+  ``HOUSING_MASS`` = 1.0 kg on a mount much softer than the frequencies of interest (a
+  choice, stated in the report); the static part is carried by the mount, so it is removed.
+* ``temperature`` [K]: the spec's environment temperature (constant).
+
+Runs are keyed by a hash of (spec, operating point, durations, settings, the engine's source
+files) and stored as
+``.npz`` in the cache folder, so a nominal run or a candidate template is computed once and
+reused across recording sets and benchmark cases (the engine is deterministic).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..parameters import BearingSpec, OperatingPoint
+from ..simulate import SimulationSettings, simulate
+
+__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir"]
+
+HOUSING_MASS = 1.0  #: rigid housing mass for the acceleration proxy [kg] (choice)
+STARTUP = 0.02  #: start-up discarded before the analysed window [s]
+OUTPUT_INTERVAL = 2.0e-5  #: engine output spacing = 50 kHz sampling [s]
+
+
+def default_cache_dir() -> Path:
+    """``$BEARING_DIAGNOSIS_CACHE`` or ``~/.cache/bearing_model/diagnosis``."""
+    p = os.environ.get("BEARING_DIAGNOSIS_CACHE")
+    return Path(p) if p else Path.home() / ".cache" / "bearing_model" / "diagnosis"
+
+
+_ENGINE_FILES = ("kernels.py", "model.py", "simulate.py", "integrate.py", "parameters.py", "state.py", "hertz.py",
+                 "traction.py", "thermal.py", "quasistatic.py")
+_FINGERPRINT: str | None = None
+
+
+def engine_fingerprint() -> str:
+    """Hash of the engine's source files: a cached run is reused only with the same engine."""
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        h = hashlib.sha1()
+        root = Path(__file__).resolve().parent.parent
+        for name in _ENGINE_FILES:
+            f = root / name
+            if f.exists():
+                h.update(f.read_bytes())
+        _FINGERPRINT = h.hexdigest()[:16]
+    return _FINGERPRINT
+
+
+def _key(spec: BearingSpec, op: OperatingPoint, startup: float, window: float, settings: SimulationSettings) -> str:
+    import dataclasses
+
+    d = {"spec": spec.to_dict(), "op": op.to_dict(), "startup": round(startup, 9), "window": round(window, 9),
+         "settings": dataclasses.asdict(settings), "v": 2, "engine": engine_fingerprint()}
+    return hashlib.sha1(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+
+def simulate_channels(spec: BearingSpec, op: OperatingPoint, window: float, startup: float = STARTUP,
+                      settings: SimulationSettings | None = None, cache_dir: str | Path | None = None) -> dict:
+    """Channels of the last ``window`` s of a run of ``startup + window`` s (see module doc).
+
+    Returns a dict: ``t`` [s] (from 0 at the start of the window) and one array per channel,
+    plus ``status`` (the engine's status string) under ``"_status"``.
+    """
+    settings = settings or SimulationSettings(output_interval=OUTPUT_INTERVAL)
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    key = _key(spec, op, startup, window, settings)
+    f = cache / f"{key}.npz"
+    if f.exists():
+        with np.load(f) as z:
+            out = {k: z[k] for k in z.files}
+        out["_status"] = str(out["_status"])
+        return out
+    r = simulate(spec, op, startup + window, mode="load", settings=settings)
+    s = r.series
+    sel = r.t >= startup - 1e-12
+    t = r.t[sel] - r.t[sel][0]
+    out = {"t": t}
+    for ch in ("cage_y", "cage_z", "cage_speed", "shaft_speed", "friction_torque"):
+        out[ch] = np.asarray(s[ch][sel], float)
+    for ax in ("y", "z"):
+        F = np.asarray(s[f"ring_F{ax}"][sel], float)
+        out[f"outer_ring_accel_{ax}"] = -(F - F.mean()) / HOUSING_MASS
+    out["temperature"] = np.full(t.size, spec.environment.temperature)
+    out["_status"] = np.array(r.status)
+    cache.mkdir(parents=True, exist_ok=True)
+    tmp = cache / f"{key}.tmp.npz"
+    np.savez(tmp, **out)
+    os.replace(tmp, f)
+    out["_status"] = str(r.status)
+    return out
