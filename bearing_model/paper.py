@@ -44,6 +44,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import textwrap
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -54,7 +55,7 @@ import numpy as np
 __all__ = [
     "PaperStudy", "Trend", "StudyTable", "PointRow", "STUDIES", "TRENDS", "REFERENCE_RPM",
     "DEFAULT_DURATION", "DEFAULT_OUTPUT_INTERVAL", "QUICK_DURATION", "QUICK_OUTPUT_INTERVAL",
-    "RHO_REPRODUCED", "RHO_PARTLY", "MIN_PARTLY_FACTOR", "FLAT_REPRODUCED", "FLAT_PARTLY", "V_REST",
+    "RHO_REPRODUCED", "RHO_PARTLY", "MIN_PARTLY_FACTOR", "FLAT_REPRODUCED", "FLAT_PARTLY", "V_REST", "SIGMA_BLOCKS",
     "study_by_key", "quick_study", "run_study", "evaluate_trend", "evaluate_trends", "spearman",
     "study_figures", "write_table", "trends_markdown", "run_paper",
 ]
@@ -86,6 +87,9 @@ FLAT_PARTLY = 0.60
 #: model's symmetry): sigma_v = std/mean is then a ratio of round-off and is left out of the
 #: trends (reported as "at rest"). Typical whirl speeds here are 1e-3 to 1e-1 m/s.
 V_REST = 1.0e-6
+#: The analysis window is also cut into this many consecutive blocks; the scatter of sigma_v
+#: over the blocks (std / sqrt(blocks)) is its standard error, to tell a trend from noise.
+SIGMA_BLOCKS = 4
 
 _MM = 1e3
 _COMMON = {"operating.shaft_speed_rpm": REFERENCE_RPM}
@@ -244,6 +248,8 @@ class PointRow:
     t_end: float | None = None
     elapsed: float | None = None
     error: str | None = None
+    sigma_v_blocks: list[float] | None = None  #: sigma_v of each of SIGMA_BLOCKS consecutive sub-windows
+    sigma_v_scatter: float | None = None  #: std of the block values / sqrt(blocks): standard error of sigma_v
 
     @property
     def usable(self) -> bool:
@@ -273,7 +279,7 @@ class StudyTable:
         for r in self.rows:
             if usable_only and not r.usable:
                 continue
-            if output == "sigma_v" and r.at_rest:
+            if output in ("sigma_v", "sigma_v_scatter") and r.at_rest:
                 continue
             xs.append(r.value)
             ys.append(getattr(r, output))
@@ -308,6 +314,29 @@ _OUTPUTS = ("sigma_v", "orbit_class", "max_pocket_force", "max_land_force", "mea
 def _point_params(study: PaperStudy, value: float, duration: float, output_interval: float) -> dict[str, Any]:
     return {**study.base, study.parameter: float(value), "run.duration": float(duration),
             "run.output_interval": float(output_interval)}
+
+
+def _block_sigma(res, point_id: str, t_start: float, t_end: float,
+                 blocks: int = SIGMA_BLOCKS) -> tuple[list[float] | None, float | None]:
+    """sigma_v (Eq. 6) in ``blocks`` consecutive sub-windows of [t_start, t_end] and its standard error."""
+    from .stability import whirl_speed, whirl_speed_deviation
+
+    try:
+        r = res.series(point_id)
+    except (ValueError, OSError):
+        return None, None
+    edges = np.linspace(t_start, t_end, blocks + 1)
+    vals = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        m = (r.t >= a) & (r.t <= b)
+        if np.count_nonzero(m) < 3:
+            return None, None
+        v = whirl_speed(r.t[m], vy=r["cage_vy"][m], vz=r["cage_vz"][m])
+        try:
+            vals.append(whirl_speed_deviation(v))
+        except ValueError:
+            return None, None
+    return vals, float(np.std(vals, ddof=1) / math.sqrt(blocks))
 
 
 def run_study(study: PaperStudy, out_dir: str | Path, duration: float = DEFAULT_DURATION,
@@ -366,6 +395,9 @@ def run_study(study: PaperStudy, out_dir: str | Path, duration: float = DEFAULT_
                     setattr(row, k, r.get(k))
                 if row.result_status != "ok":
                     row.error = row.result_status
+                elif row.t_start is not None and row.t_end is not None:
+                    row.sigma_v_blocks, row.sigma_v_scatter = _block_sigma(
+                        res, row.point_id, row.t_start, row.t_end)
             else:
                 row.error = res.failed.get(row.point_id) or "failed"
     table = StudyTable(study=study, rows=rows, out_dir=out_dir, duration=float(duration),
@@ -398,13 +430,16 @@ def _fmt(v: float | None, nd: int = 3) -> str:
 
 def evaluate_trend(trend: Trend, x: Sequence[float], y: Sequence[float | None],
                    all_x: Sequence[float] | None = None, invalid_x: Sequence[float] = (),
-                   at_rest_x: Sequence[float] = (), x_factor: float = 1.0, x_unit: str = "") -> dict:
+                   at_rest_x: Sequence[float] = (), x_factor: float = 1.0, x_unit: str = "",
+                   y_err: Sequence[float | None] | None = None) -> dict:
     """Verdict on one trend from the study's values ``x`` [SI] and outputs ``y``.
 
     ``y`` entries that are None are left out. ``all_x`` are the study's planned values (to say
     which are missing), ``invalid_x`` those rejected by the parameter validation (impossible in
     this model; used by :attr:`Trend.at_fallback`), ``at_rest_x`` those left out because the
-    cage centre did not move (sigma_v undefined, see :data:`V_REST`).
+    cage centre did not move (sigma_v undefined, see :data:`V_REST`). ``y_err`` (aligned with ``x``)
+    are standard errors of ``y`` (sigma_v's block scatter); they do not change the verdict but
+    the evidence says whether the differences it rests on exceed twice the combined error.
 
     Rules (thresholds are the module constants):
 
@@ -420,9 +455,13 @@ def evaluate_trend(trend: Trend, x: Sequence[float], y: Sequence[float | None],
     """
     if trend.kind not in _KINDS:
         raise ValueError(f"trend {trend.key}: kind = {trend.kind!r}; allowed {_KINDS}")
-    pairs = sorted((float(a), float(b)) for a, b in zip(x, y) if b is not None and math.isfinite(float(b)))
-    xs = [p[0] for p in pairs]
-    ys = [p[1] for p in pairs]
+    x = list(x)
+    errs_in = list(y_err) if y_err is not None else [None] * len(x)
+    trip = sorted(((float(a), float(b), e) for a, b, e in zip(x, y, errs_in)
+                   if b is not None and math.isfinite(float(b))), key=lambda p: p[0])
+    xs = [p[0] for p in trip]
+    ys = [p[1] for p in trip]
+    es = [p[2] for p in trip]
     planned = sorted(float(v) for v in (all_x if all_x is not None else x))
     invalid = [float(v) for v in invalid_x]
     at_rest = [float(v) for v in at_rest_x]
@@ -454,6 +493,9 @@ def evaluate_trend(trend: Trend, x: Sequence[float], y: Sequence[float | None],
             out["relative_change_first_to_last"] = (ys[-1] - ys[0]) / abs(ys[0]) if ys[0] != 0 else None
             evidence = (f"Spearman rho = {rho:+.2f} (paper: {trend.kind}); {trend.output} "
                         + ", ".join(f"{_fmt(b)} @ {show(a)}" for a, b in zip(xs, ys)))
+            if all(e is not None for e in es):
+                out["median_error"] = float(np.median(es))
+                evidence += f"; median block error of {trend.output} +-{_fmt(out['median_error'], 2)}"
     elif trend.kind == "minimum_at":
         x0 = float(trend.at)
         out["at"] = x0
@@ -483,6 +525,18 @@ def evaluate_trend(trend: Trend, x: Sequence[float], y: Sequence[float | None],
                            "partly" if rank == 2 and ratio <= MIN_PARTLY_FACTOR else "not reproduced")
                 evidence = (f"lowest {trend.output} {_fmt(ys[i_min])} at {show(xs[i_min])}; at {show(judged_at)}: "
                             f"{_fmt(y0)} ({ratio:.2f} x the lowest, rank {rank} of {len(ys)}){note}")
+                if len(ys) >= 2 and all(e is not None for e in es):
+                    # the difference the verdict rests on: lowest vs next lowest (reproduced), or
+                    # the judged point vs the lowest (otherwise)
+                    order = sorted(range(len(ys)), key=lambda i: ys[i])
+                    i_a, i_b = (order[0], order[1]) if rank == 1 else (order[0], near[0])
+                    d = ys[i_b] - ys[i_a]
+                    comb = math.hypot(es[i_a], es[i_b])
+                    out["margin"] = d
+                    out["margin_error"] = comb
+                    out["margin_significant"] = bool(d > 2.0 * comb)
+                    evidence += (f"; margin {_fmt(d, 2)} vs 2 x block error {_fmt(2 * comb, 2)}: "
+                                 + ("significant" if d > 2.0 * comb else "NOT significant"))
             evidence += "; " + ", ".join(f"{_fmt(b)} @ {show(a)}" for a, b in zip(xs, ys))
     else:  # flat
         if len(xs) < 3:
@@ -516,17 +570,24 @@ def evaluate_trends(tables: Mapping[str, StudyTable], trends: Sequence[Trend] = 
                         "evidence": "study not run", "n": 0, "spearman_rho": None})
             continue
         x, y = tab.series(tr.output)
+        err = None
+        if tr.output == "sigma_v":
+            _, err = tab.series("sigma_v_scatter")
+            if any(e is None for e in err):
+                err = None
         at_rest = tab.at_rest() if tr.output == "sigma_v" else []
         out.append(evaluate_trend(tr, x, y, all_x=[r.value for r in tab.rows],
                                   invalid_x=[r.value for r in tab.rows if r.status == "invalid"],
-                                  at_rest_x=at_rest, x_factor=tab.study.x_factor, x_unit=tab.study.x_unit))
+                                  at_rest_x=at_rest, x_factor=tab.study.x_factor, x_unit=tab.study.x_unit,
+                                  y_err=err))
     return out
 
 
 # ------------------------------------------------------------------------------------------
 # outputs
 # ------------------------------------------------------------------------------------------
-_TABLE_COLS = ("value_display", "value_SI", "status", "result_status", "sigma_v", "max_land_force_N",
+_TABLE_COLS = ("value_display", "value_SI", "status", "result_status", "sigma_v", "sigma_v_block_error",
+               "max_land_force_N",
                "max_pocket_force_N", "orbit_class", "mean_cage_slip", "mean_orbit_radius_rel",
                "mean_whirl_speed_m_s", "t_start_s", "t_end_s", "wall_time_s", "point_id", "error")
 
@@ -545,6 +606,7 @@ def write_table(table: StudyTable, path: str | Path) -> Path:
         for r in table.rows:
             w.writerow([f"{st.display(r.value):g}", repr(r.value), r.status, r.result_status or "",
                         "" if r.sigma_v is None else r.sigma_v,
+                        "" if r.sigma_v_scatter is None else r.sigma_v_scatter,
                         "" if r.max_land_force is None else r.max_land_force,
                         "" if r.max_pocket_force is None else r.max_pocket_force,
                         r.orbit_class or "", "" if r.mean_cage_slip is None else r.mean_cage_slip,
@@ -602,8 +664,6 @@ def study_figures(table: StudyTable, out_dir: str | Path) -> dict[str, str]:
     if bad:
         title += "\nnot run / failed: " + "; ".join(bad)
     if cases:
-        import textwrap
-
         ncols = min(3, len(cases))
         title = "\n".join(textwrap.fill(part, width=34 * ncols) for part in title.split("\n"))
         fig = plots.plot_orbit_grid(cases, ncols=ncols, title=title)
@@ -618,7 +678,7 @@ def study_figures(table: StudyTable, out_dir: str | Path) -> dict[str, str]:
           "max_pocket_force": [r.max_pocket_force if r.usable else None for r in table.rows]}
     fig = plots.plot_trend(xs, ys, st.x_label, right_keys=("max_land_force", "max_pocket_force"),
                            ylabel_right="max force [N]",
-                           title=f"Fig. {st.trend_figure} analogue - {st.title}")
+                           title=textwrap.fill(f"Fig. {st.trend_figure} analogue - {st.title}", width=72))
     p = plots.save(fig, out_dir / f"fig{st.trend_figure:02d}_sigma_v_force.png")
     files["trend"] = str(p)
     return files
@@ -651,7 +711,7 @@ def trends_markdown(rows: Sequence[Mapping[str, Any]], tables: Mapping[str, Stud
         for key, tab in tables.items():
             st = tab.study
             lines += [f"## {st.section} {st.title}", "",
-                      f"| {st.label} [{st.x_unit or '-'}] | status | sigma_v | max land force [N] | "
+                      f"| {st.label} [{st.x_unit or '-'}] | status | sigma_v +- block error | max land force [N] | "
                       "max pocket force [N] | orbit class | cage slip | wall [s] |",
                       "|---|---|---|---|---|---|---|---|"]
             for r in tab.rows:
@@ -660,7 +720,8 @@ def trends_markdown(rows: Sequence[Mapping[str, Any]], tables: Mapping[str, Stud
                     status += " (cage at rest)"
                 if r.status != "done" and r.error:
                     status += ": " + r.error.splitlines()[0][:140]
-                lines.append(f"| {st.display(r.value):g} | {status} | {_fmt(r.sigma_v)} | {_fmt(r.max_land_force)} "
+                sv = _fmt(r.sigma_v) + (f" +-{_fmt(r.sigma_v_scatter, 2)}" if r.sigma_v_scatter is not None else "")
+                lines.append(f"| {st.display(r.value):g} | {status} | {sv} | {_fmt(r.max_land_force)} "
                              f"| {_fmt(r.max_pocket_force)} | {r.orbit_class or '-'} | {_fmt(r.mean_cage_slip)} "
                              f"| {_fmt(r.elapsed)} |")
             lines.append("")

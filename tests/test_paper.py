@@ -174,3 +174,13 @@ def test_quick_end_to_end(tmp_path):
         for r in trends["studies"][key]["points"]:
             assert r["status"] == "done"
             assert r["sigma_v"] is None or math.isfinite(r["sigma_v"])
+
+
+def test_block_error_says_whether_the_minimum_is_significant():
+    y = [0.8, 0.6, 0.3, 0.5, 0.7, 0.9]
+    r = evaluate_trend(MIN06, PD, y, y_err=[0.01] * 6)
+    assert r["verdict"] == "reproduced" and r["margin"] == pytest.approx(0.2) and r["margin_significant"]
+    r = evaluate_trend(MIN06, PD, y, y_err=[0.2] * 6)
+    assert r["verdict"] == "reproduced" and not r["margin_significant"] and "NOT significant" in r["evidence"]
+    r = evaluate_trend(DEC, X6, [0.9, 0.7, 0.6, 0.4, 0.35, 0.3], y_err=[0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
+    assert r["median_error"] == pytest.approx(0.035)
