@@ -31,6 +31,49 @@ module                 responsibility
 Dependencies run one way: cli -> paper -> simulate -> integrate, kernels -> hertz,
 traction, parameters. Nothing here imports the FMU adapter or the test harness.
 """
+import hashlib as _hashlib
+import os as _os
+import pathlib as _pathlib
+import tempfile as _tempfile
+
+
+def _numba_cache_dir() -> str:
+    """A numba cache folder keyed by the hash of this package's sources.
+
+    numba's ``cache=True`` invalidates a cached function only when its *own* file changes,
+    not when a function it calls (in another module) changes: after an edit of
+    ``kernels.py`` the integrators in ``integrate.py`` would silently keep running the old
+    right-hand side. Keying the folder on every module's source makes any change recompile.
+    An existing ``NUMBA_CACHE_DIR`` is used as the parent folder.
+    """
+    here = _pathlib.Path(__file__).resolve().parent
+    h = _hashlib.sha1()
+    for path in sorted(here.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    parent = _os.environ.get("NUMBA_CACHE_DIR") or _os.path.join(_os.path.expanduser("~"), ".cache",
+                                                                  "bearing-model")
+    for base in (parent, _os.path.join(_tempfile.gettempdir(), "bearing-model-numba")):
+        path = _os.path.join(base, "numba-" + h.hexdigest()[:16])
+        try:
+            _os.makedirs(path, exist_ok=True)
+            if _os.access(path, _os.W_OK):
+                return path
+        except OSError:
+            continue
+    return ""
+
+
+def _configure_numba_cache() -> None:
+    import numba
+
+    path = _numba_cache_dir()
+    if path:
+        numba.config.CACHE_DIR = path
+
+
+_configure_numba_cache()
+
 from .parameters import (BearingSpec, Cage, Environment, Geometry, Material, Materials, ModelOptions,
                          OperatingPoint, Traction, rad_s_to_rpm, rpm_to_rad_s)
 

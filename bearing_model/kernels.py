@@ -297,6 +297,16 @@ def _outer_groove_offset(ca, sa, R_co, P):
     return dr, dxa
 
 
+@njit(cache=True, inline="always")
+def ring_rotation(ty, tz):
+    """Entries of R = Rz(tz) Ry(ty), row by row: the inner ring's attitude (tilts in rad)."""
+    cy = math.cos(ty)
+    sy = math.sin(ty)
+    cz = math.cos(tz)
+    sz = math.sin(tz)
+    return cz * cy, -sz, cz * sy, sz * cy, cz, sz * sy, -sy, 0.0, cy
+
+
 @njit(cache=True)
 def ring_kinematics(t, y, P, Z):
     """Inner-ring position (x, y, z, ty, tz) and rates at time t for either mode."""
@@ -327,10 +337,14 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
     # inner ring
     Ox, Oy, Oz, rty, rtz, vOx, vOy, vOz, rwy, rwz = ring_kinematics(t, y, P, Z)
     wi = P[S.P_OMEGA_I]
-    # ring axis a = (1, tz, -ty) (small tilt); angular velocity = wi a + tilt rates
-    Wix = wi
-    Wiy = wi * rtz + rwy
-    Wiz = -wi * rty + rwz
+    # exact ring attitude R = Rz(tz) Ry(ty); axis a = R e_x; angular velocity
+    # W = wi a + tz' e_z + ty' Rz e_y (rigid motion, so contact power balances exactly)
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = ring_rotation(rty, rtz)
+    stz = math.sin(rtz)
+    ctz = math.cos(rtz)
+    Wix = wi * R00 - stz * rwy
+    Wiy = wi * R10 + ctz * rwy
+    Wiz = wi * R20 + rwz
     # cage
     cx_ = y[c0 + S.CX]
     cy_ = y[c0 + S.CY]
@@ -390,33 +404,32 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
         mbz = 0.0
         ke += 0.5 * mb * (vbx * vbx + vby * vby + vbz * vbz) + 0.5 * Jb * (wbx * wbx + wby * wby + wbz * wbz)
         pe += mb * g * by
-        # ---------------- inner race (in the tilted ring frame, first order in tilt) ----
+        # ---------------- inner race (in the tilted ring frame) ---------------------------
         ux = bx - Ox
         uy = by - Oy
         uz = bz - Oz
-        # ring-frame coordinates u' = u - theta x u, theta = (0, rty, rtz)
-        tux, tuy, tuz = _cross(0.0, rty, rtz, ux, uy, uz)
-        upx = ux - tux
-        upy = uy - tuy
-        upz = uz - tuz
+        # ring-frame coordinates u' = R^T u
+        upy = R01 * ux + R11 * uy + R21 * uz
+        upz = R02 * ux + R12 * uy + R22 * uz
         rho_b = math.sqrt(upy * upy + upz * upz) + _TINY
         ca = upy / rho_b
         sa = upz / rho_b
         gpx = P[S.P_X_CI]
         gpy = P[S.P_R_CI] * ca
         gpz = P[S.P_R_CI] * sa
-        # back to inertial: g = O + g' + theta x g'
-        tgx, tgy, tgz = _cross(0.0, rty, rtz, gpx, gpy, gpz)
-        gx = Ox + gpx + tgx
-        gy = Oy + gpy + tgy
-        gz = Oz + gpz + tgz
-        ttx, tty, ttz = _cross(0.0, rty, rtz, 0.0, -sa, ca)
+        # back to inertial: g = O + R g'; circumferential direction R (0, -sa, ca)
+        gx = Ox + R00 * gpx + R01 * gpy + R02 * gpz
+        gy = Oy + R10 * gpx + R11 * gpy + R12 * gpz
+        gz = Oz + R20 * gpx + R21 * gpy + R22 * gpz
+        etx = -R01 * sa + R02 * ca
+        ety = -R11 * sa + R12 * ca
+        etz = -R21 * sa + R22 * ca
         for k in range(12):
             out[k] = 0.0
         Qi, di, dsi, pei, sli = _race_contact(
             bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
             gx, gy, gz, P[S.P_R_GI], Ox, Oy, Oz, vOx, vOy, vOz, Wix, Wiy, Wiz,
-            ttx, -sa + tty, ca + ttz,
+            etx, ety, etz,
             P[S.P_K_I], P[S.P_KC3_I], P[S.P_ACOEF_I], P[S.P_BCOEF_I], P[S.P_RD_I], P[S.P_RX_I], P[S.P_WBAR_I],
             P[S.P_ZETA_RACE], P[S.P_MU_SCALE], P[S.P_RR_ALPHA], P[S.P_SLIP_REG], nst, GN, GW, TL, out)
         fbx += out[0]
@@ -689,16 +702,16 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
     mr = P[S.P_M_R]
     Irt = P[S.P_IRT]
     Irp = P[S.P_IRP]
-    # drive power: the spin about the ring axis is imposed
-    ax = 1.0
-    ay = rtz
-    az = -rty
-    Mspin = rM0 * ax + rM1 * ay + rM2 * az
+    # drive power: the spin about the ring axis a = R e_x is imposed
+    Mspin = rM0 * R00 + rM1 * R10 + rM2 * R20
     p_in = -Mspin * wi
+    # generalised moments conjugate to the tilt rates (W_tilt = ty' (-sin tz, cos tz, 0) + tz' e_z)
+    Mty = -stz * rM0 + ctz * rM1
+    Mtz = rM2
     dy[r0 + S.RPHI] = wi
     if P[S.P_MODE] > 0.5:
         # displacement-driven: imposed motion; the actuator's power enters as work
-        p_in += -(rF0 * vOx + rF1 * vOy + rF2 * vOz) - (rM1 * rwy + rM2 * rwz)
+        p_in += -(rF0 * vOx + rF1 * vOy + rF2 * vOz) - (Mty * rwy + Mtz * rwz)
         dy[r0 + S.RX] = vOx
         dy[r0 + S.RY] = vOy
         dy[r0 + S.RZ] = vOz
@@ -725,11 +738,10 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
         if P[S.P_FREE_TILT] > 0.5:
             dy[r0 + S.RTY] = rwy
             dy[r0 + S.RTZ] = rwz
-            # gyroscopic small-tilt equations with the imposed spin wi
-            dy[r0 + S.RWY] = (rM1 - Irp * wi * rwz) / Irt
-            dy[r0 + S.RWZ] = (rM2 + Mz + Irp * wi * rwy) / Irt
-            # the gyroscopic moment does work against the imposed spin: count it with the drive
-            p_in += 0.0
+            # small-tilt equations in the generalised moments, with the gyroscopic coupling
+            # of the imposed spin (skew: it does no work, so the tilt energy balances)
+            dy[r0 + S.RWY] = (Mty - Irp * wi * rwz) / Irt
+            dy[r0 + S.RWZ] = (Mtz + Mz + Irp * wi * rwy) / Irt
         else:
             dy[r0 + S.RTY] = 0.0
             dy[r0 + S.RTZ] = 0.0

@@ -106,7 +106,14 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     # Eq. (2) is dimensionless: each bearing contact uses its own E* R^2 with R = 1/Sum_rho,
     # the same definition as the tribometer's equivalent radius (traction module).
     # The law's Wbar interval is kept as calibrated.
-    mc, icx, ict = cage_mass_properties(hot)
+    # mass from the assembly-temperature cage (conserved on cooling), inertias from the
+    # contracted dimensions
+    mc = cage_mass_properties(spec)[0]
+    _, icx, ict = cage_mass_properties(hot)
+    m_hot = cage_mass_properties(hot)[0]
+    if spec.cage.mass == 0.0 and m_hot > 0.0:
+        icx *= mc / m_hot if spec.cage.inertia_axial == 0.0 else 1.0
+        ict *= mc / m_hot if spec.cage.inertia_transverse == 0.0 else 1.0
     n = len(S.P)
     P = np.zeros(n)
 
@@ -182,10 +189,14 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     put("max_pen", mo.max_penetration)
     BP = np.zeros((z, S.NBP))
     devs = g.ball_diameter_deviation or (0.0,) * z
+    cold = spec.geometry
+    devs_cold = cold.ball_diameter_deviation or (0.0,) * z
     rho_b = m.balls.density
     for j in range(z):
         d = dw + devs[j]
-        mb = rho_b * math.pi * d ** 3 / 6.0
+        # mass is conserved on cooling: from the assembly-temperature diameter and density
+        d_cold = cold.ball_diameter + devs_cold[j]
+        mb = rho_b * math.pi * d_cold ** 3 / 6.0
         BP[j, S.BP_R] = 0.5 * d
         BP[j, S.BP_M] = mb
         BP[j, S.BP_J] = 0.1 * mb * d * d

@@ -387,14 +387,19 @@ class ModelOptions(_Validated):
         inner_ring_mass: mass that the load-driven inner ring carries [kg] (choice: the
             7204 inner ring, 0.028 kg).
         inner_ring_inertia: transverse inertia for the tilt DOF [kg m^2] (choice 2.0e-6).
-        free_tilt: integrate inner-ring tilts in the load-driven mode (else held at 0).
+        free_tilt: integrate inner-ring tilts in the load-driven mode under the applied
+            moment (default False: the tilts are held by the shaft, whose other support
+            carries the moment). A single angular contact bearing has no first-order tilt
+            stiffness about its pressure centre under pure thrust (all contact lines meet
+            there), so a free ring drifts in tilt; with Fa 2000 N and Fr 800 N a free ring
+            tilts 3.7 mrad and spreads the contact angles over 20-38 deg (Jones-Harris).
         max_penetration: divergence bound for any contact deflection [m].
     """
 
     race_contact_damping_ratio: float = 0.05
     inner_ring_mass: float = 0.028
     inner_ring_inertia: float = 2.0e-6
-    free_tilt: bool = True
+    free_tilt: bool = False
     max_penetration: float = 50.0e-6
 
     def _validate(self) -> None:

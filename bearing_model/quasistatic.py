@@ -12,7 +12,8 @@ x = 0 with radius R_co = d_o/2 - f_o Dw; the inner one, in the inner-ring frame,
 x = x_ci = A sin(alpha0) with radius R_ci = d_i/2 + f_i Dw, A = (f_i + f_o - 1) Dw. In this
 reference position every ball just touches both races (R_ci - R_co = A cos alpha0). The inner
 ring is displaced by ``(dx, dy, dz, theta_y, theta_z)``: a point u of the ring moves to
-O + u + theta x u, theta = (0, theta_y, theta_z) (first-order tilt), O = (dx, dy, dz).
+O + R u with the rotation R = Rz(theta_z) Ry(theta_y), O = (dx, dy, dz) (the attitude the
+dynamics kernel uses).
 
 For a ball centre b the approach at a contact is delta = |b - g| + Dw_j/2 - f Dw (g = nearest
 point of the groove-centre circle, Dw_j the ball's own diameter, f Dw the groove radius) and
@@ -107,6 +108,12 @@ _RACE_CONTROL = ("outer", "inner")
 _TILT = ("free", "fixed")
 _L_SCALE = 1.0e-5  # displacement scale of the ring unknowns [m]
 _T_SCALE = 1.0e-4  # tilt scale of the ring unknowns [rad]
+
+
+def _ring_attitude(theta_y: float, theta_z: float) -> np.ndarray:
+    """R = Rz(theta_z) Ry(theta_y), the inner ring's attitude (same as kernels.ring_rotation)."""
+    cy, sy, cz, sz = math.cos(theta_y), math.sin(theta_y), math.cos(theta_z), math.sin(theta_z)
+    return np.array([[cz * cy, -sz, cz * sy], [sz * cy, cz, sz * sy], [-sy, 0.0, cy]])
 
 
 # ---------------------------------------------------------------------------
@@ -283,13 +290,13 @@ class _Model:
     def inner_groove_centre(self, b: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Nearest point of the displaced inner groove-centre circle to ball centres b (Z, 3)."""
         O = d[:3]
-        th = np.array([0.0, d[3], d[4]])
+        R = _ring_attitude(d[3], d[4])
         u = b - O
-        up = u - np.cross(th, u)  # ring-frame coordinates (first order)
+        up = u @ R  # ring-frame coordinates R^T u (rows)
         rho = np.hypot(up[:, 1], up[:, 2])
         gp = np.stack([np.full(self.Z, self.x_ci), self.R_ci * up[:, 1] / rho,
                        self.R_ci * up[:, 2] / rho], axis=1)
-        return O + gp + np.cross(th, gp)
+        return O + gp @ R.T
 
     def ball_centres(self, X: np.ndarray) -> np.ndarray:
         """Inertial ball centres (Z, 3) from in-plane coordinates X (Z, 2) = (x_b, r_b)."""

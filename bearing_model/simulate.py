@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import state as S
+from .kernels import ring_rotation
 from .integrate import STATUS_MESSAGES, diagnostics, dopri_run, scipy_run, verlet_run
 from .model import Model, assemble
 from .parameters import BearingSpec, OperatingPoint, check_range
@@ -109,11 +110,15 @@ def _ball_kinematics(model: Model, y: np.ndarray) -> None:
         gr = P[S.P["R_co"]]
         do = np.array([bx - 0.0, rho - gr])
         no = do / np.linalg.norm(do)
-        # inner contact normal (ring frame ~ inertial, small displacements)
-        uy, uz = by - O[1], bz - O[2]
-        rho_i = math.hypot(uy, uz)
-        di = np.array([bx - O[0] - P[S.P["x_ci"]], rho_i - P[S.P["R_ci"]]])
-        ni = di / np.linalg.norm(di)
+        # inner contact normal: in the tilted ring frame, then its axial and radial
+        # components in the inertial ball-azimuth frame
+        R = np.array(ring_rotation(y[r0 + S.RTY], y[r0 + S.RTZ])).reshape(3, 3)
+        up = R.T @ (np.array([bx, by, bz]) - O)
+        rho_p = math.hypot(up[1], up[2])
+        gp = np.array([P[S.P["x_ci"]], P[S.P["R_ci"]] * up[1] / rho_p, P[S.P["R_ci"]] * up[2] / rho_p])
+        n3 = R @ (up - gp)
+        n3 /= np.linalg.norm(n3)
+        ni = np.array([n3[0], n3[1] * ca + n3[2] * sa])
         # unknowns (w_m, w_x, w_r):   rows: inner rolling, outer rolling, outer spin
         A = np.array([
             [rho, rb * ni[1], -rb * ni[0]],
@@ -172,6 +177,12 @@ def static_start(model: Model, mode: str = "load", ring_pos: np.ndarray | None =
     P0[S.P["rho_gas"]] = 0.0
     P0[S.P["rr_alpha"]] = 0.0
     P0[S.P["g"]] = 0.0
+    # damping is a dynamic effect: with a tilted ring the balls' orbit about the bearing
+    # axis has a small normal velocity against the race, which would bias the equilibrium
+    P0[S.P["zeta_race"]] = 0.0
+    # the cage is placed after the solve: no pocket or land forces during it
+    P0[S.P["K_p"]] = 0.0
+    P0[S.P["k_land"]] = 0.0
     nd = S.n_diag(z)
     r0 = S.ring0(z)
     if mode == "displacement":
@@ -196,8 +207,14 @@ def static_start(model: Model, mode: str = "load", ring_pos: np.ndarray | None =
         if n_ring:
             yy[r0:r0 + 5] = y[r0:r0 + 5] + u[2 * z:2 * z + 5] * np.array(
                 [scale_x, scale_x, scale_x, 1e-4, 1e-4])
+            # The loads lie in the x-y plane (Fr along +y, moment about z) and the ball set is
+            # mirror-symmetric about it, so z = theta_y = 0 exactly; they are held there, as a
+            # free ring has almost no stiffness along that direction (a tilt about the
+            # pressure centre) and the solver would otherwise wander along it.
+            yy[r0 + S.RZ] = 0.0
+            yy[r0 + S.RTY] = 0.0
             if not free_tilt:
-                yy[r0 + S.RTY] = yy[r0 + S.RTZ] = 0.0
+                yy[r0 + S.RTZ] = 0.0
         _ball_kinematics(model, yy)
         return yy
 
@@ -219,6 +236,8 @@ def static_start(model: Model, mode: str = "load", ring_pos: np.ndarray | None =
             it = P0[S.P["Irt"]]
             out[2 * z:2 * z + 3] = mr * dy[r0 + S.RVX:r0 + S.RVZ + 1]
             out[2 * z + 3:2 * z + 5] = it * dy[r0 + S.RWY:r0 + S.RWZ + 1] * (100.0 if free_tilt else 0.0)
+            out[2 * z + 2] = 0.0  # z and theta_y held by symmetry
+            out[2 * z + 3] = 0.0
         return out
 
     u0 = np.zeros(2 * z + n_ring)

@@ -28,7 +28,8 @@ SPEC = BearingSpec()
 
 @pytest.fixture(scope="module")
 def default_solution():
-    return qs.solve(SPEC, OperatingPoint())
+    # the free-tilt solution (the spec's default holds the tilt)
+    return qs.solve(SPEC, OperatingPoint(), tilt="free")
 
 
 def _series_constant(spec_t):
@@ -141,12 +142,15 @@ def test_radial_zero_clearance_stribeck_distribution():
 def _inner_groove_centre(b, d, x_ci, R_ci):
     """Independent re-implementation: nearest point of the tilted inner groove-centre circle."""
     O = np.asarray(d[:3])
-    th = np.array([0.0, d[3], d[4]])
-    u = b - O
-    up = u - np.cross(th, u)
+    # R = Rz(theta_z) Ry(theta_y), composed from the two elementary rotations
+    cy, sy, cz, sz = math.cos(d[3]), math.sin(d[3]), math.cos(d[4]), math.sin(d[4])
+    Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+    R = Rz @ Ry
+    up = R.T @ (b - O)
     rho = math.hypot(up[1], up[2])
     gp = np.array([x_ci, R_ci * up[1] / rho, R_ci * up[2] / rho])
-    return O + gp + np.cross(th, gp)
+    return O + R @ gp
 
 
 @pytest.mark.parametrize("tilt", ["fixed", "free"])
