@@ -369,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argparse parser of ``bearing-sim``."""
     p = argparse.ArgumentParser(prog="bearing-sim", description="Dynamics and cage stability of the "
                                 "MoS2-lubricated 7204AC angular contact ball bearing (SI units).")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,paper,traction}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,paper,traction,study,diagnose}")
 
     r = sub.add_parser("run", help="run one case (default: the paper's reference case)",
                        description="Run one case and write result.npz, series.csv, orbit.png, "
@@ -417,7 +417,34 @@ def build_parser() -> argparse.ArgumentParser:
                    "traction_coefficient) instead of Table 1")
     t.add_argument("--out", metavar="DIR", help="also write DIR/summary.json")
     t.set_defaults(func=_cmd_traction)
+
+    from .studies.command import add_arguments as _study_args, cli_study
+
+    st = sub.add_parser("study", help="run or resume a parametric study (local pool or Dask)",
+                        description="Run a study file (TOML): base case plus grid, list or Latin-hypercube "
+                        "variations; every finished point is written as it completes; an interrupted study "
+                        "resumes. --design answers the clearance x gap-ratio design question.")
+    _study_args(st)
+    st.set_defaults(func=cli_study)
+
+    dg = sub.add_parser("diagnose", help="locate a simulation/recording mismatch and name the missing physics",
+                        description="Read a recording folder (see the recording format), compare it with the "
+                        "nominal model, locate the mismatch, and write report.md and verdict.json.")
+    dg.add_argument("folder", help="recording folder (<run>.csv + <run>.json pairs)")
+    dg.add_argument("--out", default="out/diagnosis", help="output folder (default out/diagnosis)")
+    dg.add_argument("--no-progress", action="store_true", help="no progress output")
+    dg.set_defaults(func=_cmd_diagnose)
     return p
+
+
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    try:
+        from .diagnosis import diagnose
+    except ImportError as e:  # pragma: no cover - the diagnosis package is optional at this stage
+        raise CliError(f"the diagnosis package is not available: {e}") from None
+    verdict = diagnose(args.folder, args.out, progress=not args.no_progress)
+    print(json.dumps({k: verdict.get(k) for k in ("verdict", "effect")}, indent=1))
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
