@@ -279,8 +279,9 @@ def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report:
         with (work / "rows.jsonl").open("a") as fh:
             fh.write(json.dumps(rec, default=float) + "\n")
         if progress:
-            progress(f"{case.name:28s} expected {_expected(rec):24s} got {v['verdict']:11s} "
-                     f"{str(v.get('effect')):24s} ({rec['time_diagnose_s']:.0f} s)")
+            progress(f"{case.name:28s} C1-4 {''.join('1' if rec.get(c) else '0' for c in ('C1', 'C2', 'C3', 'C4'))} "
+                     f"expected {_expected(rec):24s} got {v['verdict']:11s} {str(v.get('effect')):24s} "
+                     f"({rec['time_diagnose_s']:.0f} s)")
     return rows
 
 

@@ -138,7 +138,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     if report:
         from .report import write_report
 
-        write_report(out, res, points, cal, loc, after, extra)
+        write_report(out, res, points, cal, loc, after, extra, cache_dir=cache_dir)
         say(f"report written to {out / 'report.md'}")
     say(f"verdict: {v.verdict} {v.effect or ''} ({v.reason})")
     return res

@@ -1,0 +1,161 @@
+"""Markdown report with PNG figures beside ``verdict.json``.
+
+Sections: recording set and points (training / held out), calibration, located mismatch
+(heat map, strongest cells), verdict and why, candidates (ranked: Delta BIC,
+leave-one-point-out gain, located chi^2 explained, fitted parameter and 90 % interval), the
+discrepancy term when unexplained, NRMSE per channel before/after on training and held-out
+points, and overlays (order spectra, orbit, time series) of the measurement, the nominal
+model and the fitted model. All figures use Agg.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .catalogue import effect
+from .locate import cell_name, plot_heatmap, plot_spectra
+from .simcache import HOUSING_MASS, STARTUP, simulate_channels
+
+__all__ = ["write_report"]
+
+
+def _fmt(x, unit=""):
+    if x is None:
+        return "-"
+    try:
+        return f"{x:.4g}{(' ' + unit) if unit else ''}"
+    except (TypeError, ValueError):
+        return str(x)
+
+
+def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs = []
+    held = [p for p in points if p.role == "heldout"] or points
+    p = held[-1]
+    fitted = None
+    if res["effect"] is not None:
+        e = effect(res["effect"])
+        fitted = simulate_channels(e.spec_at(p.spec, res["parameter"]["value"]), p.op, p.window, STARTUP,
+                                   cache_dir=cache_dir)
+    run = p.run
+    t = run.t - run.t[0]
+    sel = t <= p.window
+    nom = p.sim_channels
+    # orbit
+    fig, ax = plt.subplots(figsize=(5, 5))
+    if "cage_y" in run.channels and "cage_z" in run.channels:
+        off_y = res["calibration"]["offsets_m"].get("cage_y", 0.0)
+        off_z = res["calibration"]["offsets_m"].get("cage_z", 0.0)
+        ax.plot((run.channels["cage_y"][sel] - off_y) * 1e6, (run.channels["cage_z"][sel] - off_z) * 1e6, ",",
+                color="0.4", label="measured (offsets removed)")
+    ax.plot(nom["cage_y"] * 1e6, nom["cage_z"] * 1e6, "-", color="tab:red", lw=0.6, label="nominal")
+    if fitted is not None:
+        ax.plot(fitted["cage_y"] * 1e6, fitted["cage_z"] * 1e6, "-", color="tab:blue", lw=0.6, label="fitted")
+    ax.set_xlabel("cage_y [um]")
+    ax.set_ylabel("cage_z [um]")
+    ax.set_aspect("equal", "datalim")
+    ax.legend(fontsize=7)
+    ax.set_title(f"cage orbit at {p.label} ({p.role})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "orbit.png", dpi=110)
+    plt.close(fig)
+    figs.append(("orbit.png", f"Cage orbit at {p.label} ({p.role}): measured, nominal, fitted."))
+    # time series
+    chans = [c for c in ("cage_y", "cage_speed", "friction_torque", "outer_ring_accel_y") if c in run.channels]
+    fig, axes = plt.subplots(len(chans), 1, figsize=(8, 1.8 * len(chans) + 0.5), sharex=True, squeeze=False)
+    n_show = min(int(0.02 / np.median(np.diff(run.t))), int(sel.sum()))
+    for ax, ch in zip(axes[:, 0], chans):
+        ax.plot(t[:n_show] * 1e3, run.channels[ch][:n_show], color="0.4", lw=0.6, label="measured")
+        ax.plot(nom["t"][:n_show] * 1e3, nom[ch][:n_show], color="tab:red", lw=0.8, label="nominal")
+        if fitted is not None:
+            ax.plot(fitted["t"][:n_show] * 1e3, fitted[ch][:n_show], color="tab:blue", lw=0.8, label="fitted")
+        ax.set_ylabel(ch, fontsize=7)
+    axes[0, 0].legend(fontsize=6, ncol=3)
+    axes[-1, 0].set_xlabel("time in the analysed window [ms]")
+    fig.suptitle(f"time series at {p.label} ({p.role}); phases are not reproducible, compare levels "
+                 "and content", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "timeseries.png", dpi=110)
+    plt.close(fig)
+    figs.append(("timeseries.png", "Time series (first 20 ms of the window)."))
+    return figs
+
+
+def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=None) -> Path:
+    """Write ``report.md`` and its figures into ``out_dir``; returns the report path."""
+    out = Path(out_dir)
+    plot_heatmap(loc, out / "located_heatmap.png")
+    figs = [("located_heatmap.png", "Located mismatch: -log10 p per cell and operating point (nominal model, "
+             "calibrated); outlined cells are BH discoveries.")]
+    if after is not None:
+        plot_heatmap(after, out / "located_after.png", title="after the fit")
+        figs.append(("located_after.png", "The same after the fitted term."))
+    top = res["located_summary"][0] if res["located_summary"] else None
+    ch, fr = (top["channel"], top["frame"]) if top and top["frame"] in ("cage", "shaft") else ("cage_orbit", "cage")
+    plot_spectra(points, cal, out / "spectra.png", ch, fr, extra)
+    figs.append(("spectra.png", f"{ch}: {fr}-frame order amplitudes, measured vs nominal (before) and fitted (after)."))
+    try:
+        figs += _overlays(out, res, points, cache_dir)
+    except Exception as e:  # a figure must not lose the verdict
+        figs.append(("", f"(overlay figures failed: {e})"))
+    L = ["# Diagnosis report", ""]
+    L += [f"**Verdict: {res['verdict']}**" + (f" - `{res['effect']}`" if res["effect"] else ""), "",
+          res["reason"], ""]
+    if res.get("separating_measurement"):
+        L += [f"Separating measurement: {res['separating_measurement']}", ""]
+    if res["parameter"]:
+        pr = res["parameter"]
+        L += [f"Fitted parameter: {pr['name']} = {_fmt(pr['value'], pr['unit'])}, 90 % interval "
+              f"[{_fmt(pr['interval'][0])}, {_fmt(pr['interval'][1])}] {pr['unit']}", ""]
+    L += ["## Operating points", "", "| run | point | role | window [s] |", "|---|---|---|---|"]
+    for p in res["points"]:
+        L.append(f"| {p['run']} | {p['label']} | {p['role']} | {p['window_s']:.3f} |")
+    c = res["calibration"]
+    L += ["", "## Calibration (training points only)", "",
+          f"- traction.scale = {c['traction.scale']:.3f} (bounds {c['bounds']['traction.scale']})",
+          f"- gains: {', '.join(f'{k} {v:.3f}' for k, v in c['gains'].items()) or 'none'} (bounds {c['bounds']['gain']})",
+          f"- offsets [m]: {', '.join(f'{k} {v:.3g}' for k, v in c['offsets_m'].items()) or 'none'}",
+          f"- delay: {c['delay']}; probe runout: {c['probe_runout']}",
+          f"- housing acceleration proxy: a = -(F - mean F) / m_h with m_h = {HOUSING_MASS} kg (a choice)", ""]
+    L += ["## Located mismatch", "", f"{len(res['located'])} cells discovered (BH q = {loc.q:g}).", "",
+          "| channel | frame | order/band | points | sum -log10 p |", "|---|---|---|---|---|"]
+    for d in res["located_summary"]:
+        L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['n_points']} | {d['sum_log10p']:.1f} |")
+    L += ["", "## Candidates (ranked)", "",
+          "| id | Delta BIC | LOO chi2 gain | located chi2 explained | value | 90 % interval | unit | passes |",
+          "|---|---|---|---|---|---|---|---|"]
+    for f in res["candidates"]:
+        fp = f["fitted_parameters"]
+        L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {f['loo_chi2_gain']:.1f} | "
+                 f"{100 * f['located_chi2_fraction_explained']:.0f} % | {_fmt(fp['value'])} | "
+                 f"[{_fmt(fp['interval'][0])}, {_fmt(fp['interval'][1])}] | {fp['unit']} | {f['passes']} |")
+    if not res["candidates"]:
+        L.append("| (no candidate screened in) | | | | | | | |")
+    if res.get("discrepancy"):
+        d = res["discrepancy"]
+        L += ["", "## Fitted correction term (not a named physical effect)", "",
+              f"Solver: {d['solver']}; library: {', '.join(d['library'])}.", ""]
+        for tt in d["terms"]:
+            L.append(f"- {tt['expression']}")
+    L += ["", "## NRMSE per channel (order and band cells; before = nominal, after = fitted)", "",
+          "| role | channel | before | after | gain |", "|---|---|---|---|---|"]
+    for role, chans in res["nrmse"]["per_role"].items():
+        for chn, v in chans.items():
+            L.append(f"| {role} | {chn} | {v['before']:.3f} | {v['after']:.3f} | {100 * v['gain']:.1f} % |")
+    L += ["", "## Figures", ""]
+    for fn, cap in figs:
+        if fn:
+            L += [f"![{cap}]({fn})", "", cap, ""]
+        else:
+            L += [cap, ""]
+    if res["warnings"]:
+        L += ["## Warnings", ""] + [f"- {w}" for w in res["warnings"]]
+    path = out / "report.md"
+    path.write_text("\n".join(L) + "\n", encoding="utf-8")
+    return path

@@ -1,0 +1,56 @@
+"""Concealed-effect benchmark of the diagnosis (issue 4): one command, prints the score table.
+
+    .venv/bin/python benchmarks/bench_diagnosis.py --out /tmp/bench_diag            # full
+    .venv/bin/python benchmarks/bench_diagnosis.py --quick --out /tmp/bench_quick   # 4 cases
+
+Cases are generated from seeds (bearing_model.diagnosis.benchmark.case_list): every catalogue
+effect at two severities, ``--controls`` controls without an effect, and effects outside the
+catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``; the
+diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
+nominal model, its form ensemble and the candidate templates are computed once.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from bearing_model.diagnosis.benchmark import CaseSpec, case_list, format_table, run_benchmark, score_cases
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="bench_diagnosis_out", help="work folder (recordings, verdicts, rows.jsonl)")
+    ap.add_argument("--cache", default=None, help="engine-run cache folder (default: ~/.cache/bearing_model/diagnosis)")
+    ap.add_argument("--controls", type=int, default=30, help="number of control cases (no effect)")
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per effect and severity")
+    ap.add_argument("--quick", action="store_true", help="4 cases: 2 effects, 1 control, 1 outside the catalogue")
+    ap.add_argument("--report", action="store_true", help="write the Markdown report of every case")
+    a = ap.parse_args(argv)
+    if a.quick:
+        cases = [CaseSpec("race_defect_q", 11, "race_defect", 3e-6), CaseSpec("raceway_waviness_q", 12,
+                 "raceway_waviness", 0.5e-6), CaseSpec("control_q", 13, None),
+                 CaseSpec("outside_q", 14, "out_of_catalogue", 0.6e-6)]
+    else:
+        cases = case_list(n_controls=a.controls, seeds_per=a.seeds)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rows.jsonl").write_text("")
+    t0 = time.time()
+    rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report)
+    table = format_table(rows)
+    print()
+    print(table)
+    print(f"\n{len(rows)} cases in {time.time() - t0:.0f} s")
+    conc = sum(1 for r in rows if r.get("C1") and r.get("C2") and r.get("C3") and r.get("C4"))
+    print(f"cases meeting C1-C4 (all four): {conc}; C1 literal (sample-by-sample) met: "
+          f"{sum(1 for r in rows if r.get('C1_raw'))}")
+    (out / "scores.txt").write_text(table + "\n")
+    (out / "scores.json").write_text(json.dumps(score_cases(rows), indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

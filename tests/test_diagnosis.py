@@ -1,0 +1,255 @@
+"""Diagnosis (issue 4): recording format, features, FDR, sparse regression, catalogue, end to end."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from bearing_model.diagnosis import recording as R
+from bearing_model.diagnosis.catalogue import CATALOGUE, EFFECT_IDS, screen
+from bearing_model.diagnosis.discrepancy import stlsq
+from bearing_model.diagnosis.features import extract_features
+from bearing_model.diagnosis.locate import benjamini_hochberg
+from bearing_model.parameters import BearingSpec
+
+COND = {"shaft_speed_rpm": 15000, "axial_load_N": 1000, "radial_load_N": 800, "ambient_temperature_K": 98.15}
+
+
+def _write(tmp_path, n=200, name="run1", **kw):
+    t = np.arange(n) / 50000.0
+    ch = {"cage_y": 1e-6 * np.sin(400 * t), "cage_speed": np.full(n, 620.0)}
+    return R.write_run(tmp_path, name, t, ch, COND, {"cage_y": {"noise_rms": 2e-7}}, **kw)
+
+
+def _edit_json(jp, fn):
+    d = json.loads(jp.read_text())
+    fn(d)
+    jp.write_text(json.dumps(d))
+
+
+def test_round_trip(tmp_path):
+    cp, jp = _write(tmp_path)
+    runs = R.read_recording_set(tmp_path)
+    assert len(runs) == 1
+    r = runs[0]
+    t = np.arange(200) / 50000.0
+    np.testing.assert_allclose(r.t, t, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.channels["cage_y"], 1e-6 * np.sin(400 * t), rtol=1e-13)
+    assert r.noise_rms == {"cage_y": 2e-7}
+    assert r.warnings == []
+
+
+@pytest.mark.parametrize("mutate, where", [
+    (lambda d: d.pop("conditions"), "key 'conditions'"),
+    (lambda d: d["conditions"].pop("radial_load_N"), "conditions.radial_load_N"),
+    (lambda d: d["conditions"].update(axial_load_kN=d["conditions"].pop("axial_load_N") / 1000), "axial_load_N"),
+    (lambda d: d["channels"]["cage_y"].update(unit="mm"), "channels.cage_y.unit"),
+    (lambda d: d["channels"].update(friction_torque={"unit": "N m"}), "channels.friction_torque"),
+    (lambda d: d.update(format="bearing-recording/2"), "format"),
+    (lambda d: d.update(sample_rate_Hz=10000), "sample_rate_Hz"),
+    (lambda d: d["channels"]["cage_y"].update(noise_rms=-1), "channels.cage_y.noise_rms"),
+])
+def test_json_errors_name_file_and_field(tmp_path, mutate, where):
+    cp, jp = _write(tmp_path)
+    _edit_json(jp, mutate)
+    with pytest.raises(R.RecordingError) as e:
+        R.read_recording_set(tmp_path)
+    msg = str(e.value)
+    assert str(jp.name) in msg and where in msg
+
+
+def test_kn_key_names_accepted_key(tmp_path):
+    cp, jp = _write(tmp_path)
+    _edit_json(jp, lambda d: d["conditions"].update(axial_load_kN=1.0))
+    with pytest.raises(R.RecordingError, match=r"conditions\.axial_load_kN.*use 'axial_load_N'"):
+        R.read_recording_set(tmp_path)
+
+
+def test_bad_json_line(tmp_path):
+    cp, jp = _write(tmp_path)
+    jp.write_text('{\n "format": "bearing-recording/1",\n "bearing": ,\n}')
+    with pytest.raises(R.RecordingError, match=r"run1\.json: line 3 column"):
+        R.read_recording_set(tmp_path)
+
+
+def _csv_lines(cp):
+    return cp.read_text().splitlines()
+
+
+def test_csv_errors_name_line(tmp_path):
+    cp, jp = _write(tmp_path)
+    lines = _csv_lines(cp)
+    lines[10] = lines[10].split(",")[0] + ",abc,620"
+    cp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(R.RecordingError, match=r"run1\.csv: line 11, column 'cage_y': a number expected"):
+        R.read_recording_set(tmp_path)
+    cp, jp = _write(tmp_path)
+    lines = _csv_lines(cp)
+    lines[20], lines[21] = lines[21], lines[20]
+    cp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(R.RecordingError, match=r"line 2[12], column 'time': strictly increasing"):
+        R.read_recording_set(tmp_path)
+    cp, jp = _write(tmp_path)
+    lines = _csv_lines(cp)
+    lines[5] = "1,2"
+    cp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(R.RecordingError, match=r"line 6: 3 comma-separated fields expected, got 2"):
+        R.read_recording_set(tmp_path)
+    cp, jp = _write(tmp_path)
+    lines = _csv_lines(cp)
+    lines[0] = "t,cage_y,cage_speed"
+    cp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(R.RecordingError, match=r"line 1: first column 'time' expected"):
+        R.read_recording_set(tmp_path)
+
+
+def test_non_uniform_grid(tmp_path):
+    n = 200
+    t = np.arange(n) / 50000.0
+    t[100:] += 0.3e-5
+    ch = {"cage_y": np.zeros(n)}
+    cp, jp = R.write_run(tmp_path, "run1", t, ch, COND)
+    with pytest.raises(R.RecordingError, match="uniform sampling expected"):
+        R.read_recording_set(tmp_path)
+    _edit_json(jp, lambda d: d.update(uniform_sampling=False))
+    assert R.read_recording_set(tmp_path)[0].t.size == n
+
+
+def test_missing_samples_tolerance(tmp_path):
+    cp, jp = _write(tmp_path, n=2000)
+    lines = _csv_lines(cp)
+    for i in (10, 20, 30, 40, 50):          # 5 missing: tolerated (max(5, 0.1 % of 2000 = 2))
+        f = lines[i].split(",")
+        f[1] = ""
+        lines[i] = ",".join(f)
+    cp.write_text("\n".join(lines) + "\n")
+    r = R.read_recording_set(tmp_path)[0]
+    assert any("5 missing samples" in w for w in r.warnings)
+    assert np.all(np.isfinite(r.channels["cage_y"]))
+    f = lines[60].split(",")
+    f[1] = ""
+    lines[60] = ",".join(f)
+    cp.write_text("\n".join(lines) + "\n")
+    with pytest.raises(R.RecordingError, match=r"column 'cage_y': 6 missing samples \(first at line 11\)"):
+        R.read_recording_set(tmp_path)
+
+
+def test_unknown_column_kept_and_reported(tmp_path):
+    cp, jp = _write(tmp_path)
+    lines = _csv_lines(cp)
+    lines = [lines[0] + ",rig_flow"] + [ln + ",1.5" for ln in lines[1:]]
+    cp.write_text("\n".join(lines) + "\n")
+    r = R.read_recording_set(tmp_path)[0]
+    assert "rig_flow" in r.unknown and "rig_flow" not in r.channels
+    assert any("rig_flow" in w and "not a standard channel" in w for w in r.warnings)
+
+
+def test_csv_without_json(tmp_path):
+    _write(tmp_path)
+    (tmp_path / "orphan.csv").write_text("time,cage_y\n0,0\n1,0\n")
+    with pytest.raises(R.RecordingError, match=r"orphan\.csv: file: no orphan\.json"):
+        R.read_recording_set(tmp_path)
+
+
+def test_features_orders_and_runout():
+    fs = 50000.0
+    t = np.arange(8000) / fs
+    wc = 600.0
+    th = wc * t
+    z = np.zeros_like(t)
+    sig = {"cage_y": 3e-6 * np.cos(th) + 2e-6 * np.cos(10 * th + 0.4), "cage_z": 3e-6 * np.sin(th),
+           "friction_torque": 0.01 + 1e-3 * np.cos(2 * th)}
+    f = extract_features(t, sig, np.full_like(t, wc), np.full_like(t, 1500.0))
+    assert abs(f.value[("cage_y", "cage", 10)]) == pytest.approx(2e-6, rel=0.02)
+    assert abs(f.value[("friction_torque", "cage", 2)]) == pytest.approx(1e-3, rel=0.02)
+    assert f.value[("friction_torque", "stationary", "DC")] == pytest.approx(0.01, rel=1e-3)
+    # forward whirl: all in +1, runout-free forward component keeps it
+    assert abs(f.value[("cage_orbit", "cage", 1)]) == pytest.approx(3e-6, rel=0.02)
+    assert abs(f.value[("cage_orbit", "cage", "fwd1")]) == pytest.approx(3e-6, rel=0.02)
+    # pure y-probe runout: +1 and -1 equal, removed from fwd1 whatever its phase
+    for ph in (0.0, 1.1, 2.5):
+        g = extract_features(t, {"cage_y": 1e-6 * np.cos(th + ph), "cage_z": z}, np.full_like(t, wc),
+                             np.full_like(t, 1500.0))
+        assert abs(g.value[("cage_orbit", "cage", 1)]) == pytest.approx(0.5e-6, rel=0.02)
+        assert abs(g.value[("cage_orbit", "cage", "fwd1")]) < 0.02e-6
+
+
+def test_feature_noise_level_matches_white_noise():
+    rng = np.random.default_rng(0)
+    fs, n = 50000.0, 4000
+    t = np.arange(n) / fs
+    s = 1e-6
+    lv = [extract_features(t, {"friction_torque": s * rng.standard_normal(n)}, np.full(n, 600.0),
+                           np.full(n, 1500.0)).sigma[("friction_torque", "cage", 5)] for _ in range(20)]
+    w = np.hanning(n)
+    expect = 2 * s * math.sqrt(np.sum(w * w)) / np.sum(w)
+    assert np.mean(lv) == pytest.approx(expect, rel=0.2)
+
+
+def test_benjamini_hochberg():
+    p = np.array([0.001, 0.008, 0.039, 0.041, 0.042, 0.06, 0.074, 0.205, 0.212, 0.216])
+    assert benjamini_hochberg(p, 0.05).tolist() == [True, True] + [False] * 8
+    assert not benjamini_hochberg(np.linspace(0.2, 1.0, 50), 0.05).any()
+
+
+def test_stlsq_recovers_sparse_terms():
+    x = np.linspace(0.5, 2.0, 12)
+    lib = np.column_stack([np.ones_like(x), x, x * x, x ** 3])
+    y = 2.0 + 3.0 * x * x
+    xi = stlsq(lib, y, threshold=0.1)
+    np.testing.assert_allclose(xi, [2.0, 0.0, 3.0, 0.0], atol=1e-9)
+
+
+def test_catalogue_ids_and_mapping():
+    assert EFFECT_IDS == ("cage_imbalance", "pocket_wear", "thermal_contraction", "gas_drag", "land_damping",
+                          "traction_change", "ball_diameter_variation", "raceway_waviness", "misalignment",
+                          "race_defect", "gravity")
+    base = BearingSpec()
+    for e in CATALOGUE:
+        s = e.spec_at(base, e.ref)
+        assert s != base, e.id
+        assert e.bounds[0] <= e.ref <= e.bounds[1]
+    assert CATALOGUE[0].spec_at(base, 1e-5).cage.imbalance == 1e-5
+    ids = [i for i, _ in screen({("outer_ring_accel_y", "cage", "env:10")})]
+    assert "race_defect" in ids and "raceway_waviness" in ids and "gas_drag" not in ids
+    ids = [i for i, _ in screen({("cage_speed", "stationary", "DC")})]
+    assert "gas_drag" in ids and "traction_change" in ids and "race_defect" not in ids
+
+
+# ---------------------------------------------------------------- end to end (engine runs)
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("diag_cache")
+
+
+OPS4 = ((10000, 1000, 800), (10000, 1200, 800), (15000, 1000, 800), (15000, 1200, 800),
+        (20000, 1000, 800))
+
+
+def test_end_to_end_names_concealed_defect(tmp_path, cache):
+    from bearing_model.diagnosis import diagnose
+    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+
+    case = CaseSpec("defect", 4, "race_defect", 3e-6, OPS4)
+    rec = generate_case(case, tmp_path / "rec", cache_dir=cache)
+    assert rec["C1"] and rec["C4"]
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache)
+    assert v["verdict"] == "named" and v["effect"] == "race_defect"
+    assert abs(v["parameter"]["value"] - 3e-6) / 3e-6 < 0.5
+    assert v["parameter"]["unit"] == "m"
+    assert any(d["channel"].startswith("outer_ring_accel") for d in v["located"])
+    saved = json.loads((tmp_path / "out" / "verdict.json").read_text())
+    for k in ("verdict", "effect", "candidates", "parameter", "located"):
+        assert k in saved
+    assert (tmp_path / "out" / "report.md").exists() and (tmp_path / "out" / "located_heatmap.png").exists()
+
+
+def test_end_to_end_control_is_none(tmp_path, cache):
+    from bearing_model.diagnosis import diagnose
+    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+
+    generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache)
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False)
+    assert v["verdict"] == "none" and v["effect"] is None and v["parameter"] is None
