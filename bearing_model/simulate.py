@@ -255,7 +255,8 @@ def static_start(model: Model, mode: str = "load", ring_pos: np.ndarray | None =
 # ------------------------------------------------------------------------------------------
 # results assembly
 # ------------------------------------------------------------------------------------------
-def _series_from(model: Model, T: np.ndarray, Y: np.ndarray, Dg: np.ndarray, omega: np.ndarray) -> dict:
+def _series_from(model: Model, T: np.ndarray, Y: np.ndarray, Dg: np.ndarray, omega: np.ndarray,
+                 epi_per_omega: float) -> dict:
     z = model.n_balls
     c0, r0, e0 = S.cage0(z), S.ring0(z), S.energy0(z)
     s: dict[str, np.ndarray] = {}
@@ -265,7 +266,7 @@ def _series_from(model: Model, T: np.ndarray, Y: np.ndarray, Dg: np.ndarray, ome
     s["cage_vy"] = Y[:, c0 + S.CVY]
     s["cage_vz"] = Y[:, c0 + S.CVZ]
     s["cage_speed"] = Y[:, c0 + S.CWX]
-    epi = model.epicyclic_cage_speed(1.0) * omega
+    epi = epi_per_omega * omega
     with np.errstate(divide="ignore", invalid="ignore"):
         s["cage_slip"] = np.where(epi > 0, 1.0 - s["cage_speed"] / np.where(epi > 0, epi, 1.0), 0.0)
     s["cage_tilt_y"] = Y[:, c0 + S.CTY]
@@ -345,6 +346,9 @@ class Simulator:
         self._hist_D: list[np.ndarray] = []
         self._hist_W: list[np.ndarray] = []
         self.start_info: dict = {}
+        g = self.model.spec.geometry
+        self.start_contact_angle = float(g.free_contact_angle)
+        self.epicyclic_ratio = 0.5 * (1.0 - g.gamma)  # until initialize() knows the loaded angle
         self.wall_time = 0.0
         self.n_steps = 0
         self.n_rejected = 0
@@ -407,6 +411,16 @@ class Simulator:
             ring_pos = np.asarray(ring_pos, dtype=float)
         y, info = static_start(self.model, self.mode, ring_pos)
         self.y = y
+        # Cage slip is measured against the pure-rolling (epicyclic) cage speed at the loaded
+        # contact angle of the start: w_c = (w_i / 2)(1 - Dw cos(alpha) / d_m), alpha the mean
+        # of the inner and outer contact angles over the balls.
+        d, _ = diagnostics(0.0, y, self.model.P, self.model.BP, self.model.GN, self.model.GW, self.model.TL,
+                           self._nd)
+        z = self.z
+        alpha = 0.5 * (np.mean(d[S.diag_slice("alpha_i", z)]) + np.mean(d[S.diag_slice("alpha_o", z)]))
+        g = self.model.spec.geometry
+        self.start_contact_angle = float(alpha)
+        self.epicyclic_ratio = 0.5 * (1.0 - g.ball_diameter * math.cos(alpha) / g.pitch_diameter)
         self.t = 0.0
         self.h = 1e-7
         self._next_out = 0.0
@@ -528,7 +542,7 @@ class Simulator:
         c0 = S.cage0(z)
         y = self.y
         wc = y[c0 + S.CWX]
-        epi = self.model.epicyclic_cage_speed()
+        epi = self.epicyclic_ratio * self.P[S.P["omega_i"]]
         ry, rz = y[c0 + S.CY], y[c0 + S.CZ]
         vy, vz = y[c0 + S.CVY], y[c0 + S.CVZ]
         return {
@@ -617,10 +631,12 @@ class Simulator:
             Y = np.zeros((0, S.n_state(z)))
             Dg = np.zeros((0, self._nd))
             W = np.zeros(0)
-        series = _series_from(self.model, T, Y, Dg, W)
+        series = _series_from(self.model, T, Y, Dg, W, self.epicyclic_ratio)
         hot = self.model.spec
         meta = {
-            "epicyclic_cage_speed": float(self.model.epicyclic_cage_speed()),
+            "epicyclic_cage_speed": float(self.epicyclic_ratio * self.P[S.P["omega_i"]]),
+            "epicyclic_ratio": float(self.epicyclic_ratio),
+            "start_contact_angle": float(self.start_contact_angle),
             "pocket_clearance": float(hot.cage.pocket_clearance),
             "guide_clearance": float(hot.cage.guide_clearance),
             "radial_clearance": float(hot.geometry.radial_clearance),
