@@ -9,6 +9,9 @@ adapter maps the variable table (:data:`variables.BEARING_VARIABLES`) to a
 * ``fmi2ExitInitializationMode``: build the Simulator (JIT warm-up at first use in the
   process) and its static-equilibrium start. Parameter sets that ``bearing_model`` refuses
   (its ``ValueError`` names the parameter) are logged and every later step is refused.
+* Mode 0 (displacement-driven): the ring inputs are displacements from the ring's static
+  equilibrium under ``load.*`` (computed at initialization), so zero inputs mean "the
+  bearing carries the static load" and a rotor master passes its deflections.
 * ``fmi2DoStep(t, h)``: push the inputs (shaft speed; loads in mode 1, ring motion held
   linear over the step in mode 0), ``Simulator.advance(t + h)``; the engine sub-steps with
   its own error control under ``solver.max_step``, so any communication step works.
@@ -55,6 +58,7 @@ class Bearing7204AC(plumbing.TableSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.sim = None
+        self.ring_ref = np.zeros(5)  # mode 0: equilibrium ring position the inputs are relative to
         self.t0 = 0.0  # FMU time of the engine's t = 0 [s]
         self._dirty = {"stiffness": True, "window": True}
         self._sig = None  # fixed-parameter signature the Simulator was built for
@@ -77,16 +81,26 @@ class Bearing7204AC(plumbing.TableSlave):
         mode = "displacement" if v["coupling.mode"] == 0 else "load"
         sim = Simulator(spec, op, mode, settings, keep_history=False)
         if initialize:
+            self.ring_ref = np.zeros(5)
             if mode == "displacement":
-                pos = [v[n] for n in _RING_POS]
-                if any(pos):
-                    sim.set_ring_motion(pos, [v[n] for n in _RING_VEL])
-            info = sim.initialize()
+                # reference position: the ring's static equilibrium under load.* (the engine's
+                # own start convention for a displacement-mode run)
+                self.ring_ref = np.asarray(sim._equilibrium_ring_position(), dtype=float)
+                pos, vel = self._ring_motion()
+                sim.set_ring_motion(pos, vel)
+                info = sim.initialize(ring_pos=pos)
+            else:
+                info = sim.initialize()
             if not info.get("success", True):
                 self.log(f"static start residual {info.get('residual_N', math.nan):.3g} N (not converged); "
                          f"the run starts from it anyway", plumbing.Fmi2Status.warning)
         self.sim, self._sig = sim, self._fixed_signature()
         return sim
+
+    def _ring_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute imposed ring position (reference + inputs) and rates (mode 0)."""
+        v = self.values
+        return (self.ring_ref + np.array([v[n] for n in _RING_POS]), np.array([v[n] for n in _RING_VEL]))
 
     def _initialize_model(self) -> None:
         v = self.values
@@ -120,7 +134,7 @@ class Bearing7204AC(plumbing.TableSlave):
             if sim.mode == "load":
                 sim.set_loads(v["load.axial"], v["load.radial"], v["load.moment"])
             else:
-                sim.set_ring_motion([v[n] for n in _RING_POS], [v[n] for n in _RING_VEL])
+                sim.set_ring_motion(*self._ring_motion())
         except ValueError as e:
             return False, f"input refused by bearing_model: {e}"
         st = sim.advance(t_end - self.t0)
@@ -182,7 +196,7 @@ class Bearing7204AC(plumbing.TableSlave):
     def _model_state(self):
         if self.sim is None:
             return None
-        return np.concatenate([[self.t0], self.sim.get_state()])
+        return np.concatenate([[self.t0], self.ring_ref, self.sim.get_state()])
 
     def _restore_model_state(self, arr) -> None:
         if arr is None:
@@ -191,5 +205,6 @@ class Bearing7204AC(plumbing.TableSlave):
         if self.sim is None or self._sig != self._fixed_signature():
             self._build(initialize=False)
         self.t0 = float(arr[0])
-        self.sim.set_state(arr[1:])
+        self.ring_ref = arr[1:6].copy()
+        self.sim.set_state(arr[6:])
         self._dirty = {"stiffness": True, "window": True}

@@ -174,19 +174,23 @@ BEARING_VARIABLES: tuple[Var, ...] = (
        "(sampled every 20 us)", 1e-3, 10.0, "ms"),
     # -- inputs ---------------------------------------------------------------------------
     _i("inner_ring.speed", "rad/s", 2094.3951023931954, "Inner-ring (shaft) angular speed", 0.0, 6283.185307179586, "rpm"),
-    _i("inner_ring.x", "m", 0.0, "Inner-ring axial displacement (mode 0; all ring inputs 0 at initialization: "
-       "start at the equilibrium under load.*)", -5e-4, 5e-4, "mm"),
-    _i("inner_ring.y", "m", 0.0, "Inner-ring radial displacement along y (mode 0)", -5e-4, 5e-4, "mm"),
-    _i("inner_ring.z", "m", 0.0, "Inner-ring radial displacement along z (mode 0)", -5e-4, 5e-4, "mm"),
-    _i("inner_ring.theta_y", "rad", 0.0, "Inner-ring tilt about y (mode 0)", -5e-3, 5e-3, "deg"),
-    _i("inner_ring.theta_z", "rad", 0.0, "Inner-ring tilt about z (mode 0)", -5e-3, 5e-3, "deg"),
+    _i("inner_ring.x", "m", 0.0, "Inner-ring axial displacement from its static equilibrium under load.* "
+       "(mode 0)", -2e-4, 2e-4, "mm"),
+    _i("inner_ring.y", "m", 0.0, "Inner-ring radial displacement along y from the static equilibrium (mode 0)",
+       -2e-4, 2e-4, "mm"),
+    _i("inner_ring.z", "m", 0.0, "Inner-ring radial displacement along z from the static equilibrium (mode 0)",
+       -2e-4, 2e-4, "mm"),
+    _i("inner_ring.theta_y", "rad", 0.0, "Inner-ring tilt about y from the static equilibrium (mode 0)",
+       -2e-3, 2e-3, "deg"),
+    _i("inner_ring.theta_z", "rad", 0.0, "Inner-ring tilt about z from the static equilibrium (mode 0)",
+       -2e-3, 2e-3, "deg"),
     _i("inner_ring.vx", "m/s", 0.0, "Inner-ring axial velocity (mode 0)", -10.0, 10.0, "mm/s"),
     _i("inner_ring.vy", "m/s", 0.0, "Inner-ring radial velocity along y (mode 0)", -10.0, 10.0, "mm/s"),
     _i("inner_ring.vz", "m/s", 0.0, "Inner-ring radial velocity along z (mode 0)", -10.0, 10.0, "mm/s"),
     _i("inner_ring.omega_y", "rad/s", 0.0, "Inner-ring tilt rate about y (mode 0)", -100.0, 100.0),
     _i("inner_ring.omega_z", "rad/s", 0.0, "Inner-ring tilt rate about z (mode 0)", -100.0, 100.0),
-    _i("load.axial", "N", 2000.0, "Applied axial load on the inner ring along +x (mode 1; in mode 0 only "
-       "before initialization, for the start position)", 1.0, 20000.0),
+    _i("load.axial", "N", 2000.0, "Applied axial load on the inner ring along +x (mode 1; in mode 0 the "
+       "static load that defines the reference position, fixed after initialization)", 1.0, 20000.0),
     _i("load.radial", "N", 800.0, "Applied radial load on the inner ring along +y (mode 1)", 0.0, 20000.0),
     _i("load.moment", "N.m", 0.0, "Applied tilting moment on the inner ring about z (mode 1)", -500.0, 500.0),
     # -- outputs --------------------------------------------------------------------------
