@@ -1,0 +1,168 @@
+"""Co-simulation master on fmpy's FMU2Slave: the rigid rotor on two bearing FMU instances.
+
+Fixed communication step H. Per macro step [t_k, t_k + H]:
+
+1. each bearing gets the rotor motion at t_k (displacement and velocity; the FMU holds it
+   linear over the step) and steps to t_k + H, returning its reaction F_k+1;
+2. the rotor integrates over the step with RK4 sub-steps, the bearing forces being
+   * ``coupling="plain"``: F_k+1 held constant (explicit coupling), or
+   * ``coupling="stiffness"``: F_k+1 - K (q(t) - q_lin(t)), where q_lin is the motion the
+     bearing was given and K the bearing stiffness in the rotor frame: the rotor feels the
+     bearing's restoring force when it leaves the imposed path, which keeps the loop stable
+     at communication steps where the explicit coupling diverges.
+
+K is the FMU's exported ``stiffness.*`` (``stiffness.enabled``) when it is finite and non-zero;
+otherwise the master measures it once at the start through the FMU itself: get the FMU state,
+impose a displacement, step 0.1 us, read the reaction, restore the state (a central
+difference per axis; the contact stiffness with the balls where they are, which is what the
+rotor feels over a communication step).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from test_harness.fmi_host import OK, WARNING, Model, Slave
+from test_harness.rotor import Rotor
+
+__all__ = ["CoSimResult", "run", "probe_stiffness"]
+
+_REACT = ["reaction.Fx", "reaction.Fy", "reaction.Fz"]
+_K = {"stiffness.axial": (0, 0), "stiffness.radial_y": (1, 1), "stiffness.radial_z": (2, 2),
+      "stiffness.radial_yz": (1, 2)}
+_CAGE = ["cage.speed", "cage.slip", "stability.sigma_v", "stability.max_pocket_force", "stability.max_land_force"]
+
+
+@dataclass
+class CoSimResult:
+    """Time series of a co-simulation run [SI]; ``ok`` False if a step failed or diverged."""
+
+    t: np.ndarray
+    q: np.ndarray  # rotor centre (n, 3)
+    f_a: np.ndarray  # bearing A force on the shaft (n, 3)
+    f_b: np.ndarray
+    ok: bool
+    message: str
+    cage_a: dict = field(default_factory=dict)
+    wall: float = 0.0
+    stiffness: np.ndarray | None = None
+
+
+def probe_stiffness(s: Slave, t: float, inputs: dict, d: float = 1e-7, dt: float = 1e-7) -> np.ndarray:
+    """3 x 3 stiffness -dF/dq of one bearing FMU in its own frame, through get/set FMU state."""
+    st = s.fmu.getFMUstate()
+    names = ["inner_ring.x", "inner_ring.y", "inner_ring.z"]
+    K = np.zeros((3, 3))
+    try:
+        for j, n in enumerate(names):
+            f = []
+            for sgn in (1.0, -1.0):
+                s.fmu.setFMUstate(st)
+                s.set_real({**inputs, n: inputs[n] + sgn * d})
+                if s.do_step(t, dt) > WARNING:
+                    raise RuntimeError(f"stiffness probe step failed: {s.errors()[-1:]}")
+                f.append(np.array(s.get_real(_REACT)))
+            K[:, j] = -(f[0] - f[1]) / (2.0 * d)
+    finally:
+        s.fmu.setFMUstate(st)
+        s.set_real(inputs)
+        s.fmu.freeFMUstate(st)
+    return K
+
+
+def _exported_stiffness(s: Slave) -> np.ndarray | None:
+    vals = s.get_real(list(_K))
+    if not all(math.isfinite(v) for v in vals) or not any(vals):
+        return None
+    K = np.zeros((3, 3))
+    for (name, (i, j)), v in zip(_K.items(), vals):
+        K[i, j] = v
+        if i != j:
+            K[j, i] = v
+    return K
+
+
+def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: float = 5e-3,
+        coupling: str = "stiffness", rotor_substep: float = 2e-6, divergence: float = 2e-4,
+        use_exported_stiffness: bool = True) -> CoSimResult:
+    """Run the coupled rotor-bearing system; returns a :class:`CoSimResult`.
+
+    ``divergence``: a rotor excursion above this [m] stops the run as diverged.
+    """
+    if coupling not in ("plain", "stiffness"):
+        raise ValueError(f"coupling = {coupling!r}; allowed 'plain' or 'stiffness'")
+    t_wall = time.perf_counter()
+    loads = rotor.bearing_static_loads()
+    bearings = {}
+    for name in ("A", "B"):
+        s = Slave(model, f"bearing_{name}")
+        st = s.initialize(real={**loads, "inner_ring.speed": rotor.speed}, integer={"coupling.mode": 0},
+                          boolean={"stiffness.enabled": bool(coupling == "stiffness" and use_exported_stiffness)})
+        if st > WARNING:
+            raise RuntimeError(f"bearing {name} initialization failed: {s.errors()}")
+        bearings[name] = s
+
+    q, v = np.zeros(3), np.zeros(3)
+    Ks = {}
+    if coupling == "stiffness":
+        for name, s in bearings.items():
+            K = _exported_stiffness(s) if use_exported_stiffness else None
+            if K is None:
+                K = probe_stiffness(s, 0.0, Rotor.ring_inputs(q, v, name))
+            if name == "B":  # mirror x -> -x: K_xy, K_xz change sign, K_xx does not
+                M = np.diag([-1.0, 1.0, 1.0])
+                K = M @ K @ M
+            Ks[name] = K
+    K_tot = sum(Ks.values()) if Ks else np.zeros((3, 3))
+
+    n = int(round(duration / step))
+    T, Q, FA, FB = [0.0], [q.copy()], [], []
+    f_prev = {nm: Rotor.shaft_force(bearings[nm].get_real(_REACT), nm) for nm in bearings}
+    FA.append(f_prev["A"])
+    FB.append(f_prev["B"])
+    ok, msg, t = True, "ok", 0.0
+    for k in range(n):
+        t = k * step
+        f_new = {}
+        for nm, s in bearings.items():
+            s.set_real(Rotor.ring_inputs(q, v, nm))
+            st = s.do_step(t, step)
+            if st != OK:
+                ok, msg = False, f"bearing {nm} step at t = {t:.6g} s: status {st}: {s.errors()[-1:]}"
+                break
+            f_new[nm] = Rotor.shaft_force(s.get_real(_REACT), nm)
+        if not ok:
+            break
+        f_b = f_new["A"] + f_new["B"]
+        q0, v0 = q.copy(), v.copy()
+
+        def f_bearings(tt, qq, vv, f_b=f_b, q0=q0, v0=v0, t0=t):
+            return f_b - K_tot @ (qq - (q0 + v0 * (tt - t0)))
+
+        m = max(1, math.ceil(step / rotor_substep - 1e-9))
+        h = step / m
+        s_vec = np.concatenate([q, v])
+        for i in range(m):
+            tt = t + i * h
+            k1 = rotor.rhs(tt, s_vec, f_bearings)
+            k2 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k1, f_bearings)
+            k3 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k2, f_bearings)
+            k4 = rotor.rhs(tt + h, s_vec + h * k3, f_bearings)
+            s_vec = s_vec + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q, v = s_vec[:3], s_vec[3:]
+        T.append(t + step)
+        Q.append(q.copy())
+        FA.append(f_new["A"])
+        FB.append(f_new["B"])
+        if not np.all(np.isfinite(q)) or np.max(np.abs(q)) > divergence:
+            ok, msg = False, f"rotor diverged at t = {t + step:.6g} s (|q| = {np.max(np.abs(q)):.3g} m)"
+            break
+    cage = dict(zip(_CAGE, bearings["A"].get_real(_CAGE))) if ok else {}
+    for s in bearings.values():
+        s.call("terminate")
+        s.free()
+    return CoSimResult(np.array(T), np.array(Q), np.array(FA), np.array(FB), ok, msg, cage,
+                       time.perf_counter() - t_wall, K_tot if Ks else None)
