@@ -408,6 +408,8 @@ def classify_orbit(t: Any, y: Any, z: Any, clearance: float, cage_speed: Any = N
 #: Keys of the summarize() dict: unit and meaning.
 SUMMARY_FIELDS: dict[str, tuple[str, str]] = {
     "status": ("", "run status of the Result"),
+    "settled": ("", "True if the orbit settled (window starts after it), False if it did not, "
+                    "None if not checked"),
     "t_start": ("s", "start of the analysis window"),
     "t_end": ("s", "end of the analysis window"),
     "n_samples": ("", "samples in the window"),
@@ -434,12 +436,49 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(float(x)) else None
 
 
-def summarize(result: Result, t_start: float | None = None, t_end: float | None = None) -> dict:
+#: an orbit has settled once its distance from the final orbit centre stays within this
+#: fraction of its final mean radius (or of 5 % of the radial guide clearance, if larger)
+SETTLE_TOLERANCE = 0.10
+#: the settled window must keep at least this fraction of the run
+MIN_SETTLED_FRACTION = 0.2
+
+
+def settled_time(t, y, z, clearance: float) -> float | None:
+    """Time [s] after which the cage-centre orbit has settled, or None if it has not.
+
+    An instability that grows from the symmetric start (e.g. the whirl at Fr = 0, which
+    spirals out from the axis onto the land) can outlast a fixed transient fraction; Eq. (6)
+    is meant for the established motion. The orbit is settled from the first sample after
+    which the distance r(t) from the centre of the last 20 % of the run stays within
+    SETTLE_TOLERANCE of that window's mean radius (floor: 5 % of the radial guide clearance).
+    ``clearance`` is the diametral guide clearance [m].
+    """
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    z = np.asarray(z, float)
+    n = t.size
+    tail = slice(int(0.8 * n), n)
+    yc, zc = float(np.mean(y[tail])), float(np.mean(z[tail]))
+    r = np.hypot(y - yc, z - zc)
+    r_final = float(np.mean(r[tail]))
+    band = SETTLE_TOLERANCE * max(r_final, 0.05 * 0.5 * clearance)
+    outside = np.nonzero(np.abs(r - r_final) > band)[0]
+    k = 0 if outside.size == 0 else int(outside[-1]) + 1
+    if k >= n or (t[-1] - t[min(k, n - 1)]) < MIN_SETTLED_FRACTION * (t[-1] - t[0]):
+        return None
+    return float(t[k])
+
+
+def summarize(result: Result, t_start: float | None = None, t_end: float | None = None,
+              settle: bool = True) -> dict:
     """Stability summary of a run over the window ``[t_start, t_end]`` [s].
 
     By default the first DEFAULT_TRANSIENT_FRACTION (30 %) of the run is discarded as the
-    start-up transient (balls and cage accelerating, cage settling on the land) and the
-    window runs to the last sample. Needs series cage_y, cage_z (cage_vy, cage_vz are used for
+    start-up transient (balls and cage accelerating, cage settling on the land), and, with
+    ``settle`` (default), also everything before the orbit has settled
+    (:func:`settled_time`); the window runs to the last sample. ``settled`` in the summary
+    says whether the orbit settled (False: the whole run after 30 % is used and the figures
+    describe a motion still developing). Needs series cage_y, cage_z (cage_vy, cage_vz are used for
     the whirl speed when present, else positions are differentiated) and
     ``result.meta["guide_clearance"]`` [m]. Optional series missing from the result give
     None. Keys, units and meanings: :data:`SUMMARY_FIELDS`. JSON-serialisable.
@@ -449,8 +488,15 @@ def summarize(result: Result, t_start: float | None = None, t_end: float | None 
     if result.t.size < MIN_ORBIT_SAMPLES:
         raise ValueError(f"result has {result.t.size} samples; summarize needs at least {MIN_ORBIT_SAMPLES}")
     t_first, t_last = float(result.t[0]), float(result.t[-1])
+    settled = None
     if t_start is None:
         t_start = t_first + DEFAULT_TRANSIENT_FRACTION * (t_last - t_first)
+        if settle and "cage_y" in result and "cage_z" in result and result.meta.get("guide_clearance"):
+            ts = settled_time(result.t, result["cage_y"], result["cage_z"],
+                              float(result.meta["guide_clearance"]))
+            settled = ts is not None
+            if ts is not None and ts > t_start:
+                t_start = ts
     if t_end is None:
         t_end = t_last
     t_start, t_end = float(t_start), float(t_end)
@@ -489,6 +535,7 @@ def summarize(result: Result, t_start: float | None = None, t_end: float | None 
 
     return {
         "status": result.status,
+        "settled": settled,
         "t_start": t_start,
         "t_end": t_end,
         "n_samples": int(t.size),

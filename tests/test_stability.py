@@ -288,3 +288,47 @@ def test_summarize_errors():
         st.summarize(res)
     with pytest.raises(ValueError, match="Result"):
         st.summarize({"t": [0, 1]})
+
+
+# ---------------------------------------------------------------------------- settling
+def test_settled_time_of_a_spiral_onto_a_circle():
+    """An orbit spiralling out from the axis (r = R (1 - exp(-t/tau))) onto a whirl circle:
+    settled once R exp(-t/tau) < 0.1 R, i.e. at t = tau ln 10 (independent closed form)."""
+    from bearing_model.stability import settled_time
+
+    R, tau, w = 0.2e-3, 0.3, 2 * np.pi * 130.0
+    t = np.linspace(0.0, 3.0, 30001)
+    r = R * (1.0 - np.exp(-t / tau))
+    y, z = r * np.cos(w * t), r * np.sin(w * t)
+    ts = settled_time(t, y, z, clearance=0.4e-3)
+    assert ts == pytest.approx(tau * np.log(10.0), abs=2e-3)
+
+
+def test_settled_time_none_when_still_growing():
+    from bearing_model.stability import settled_time
+
+    t = np.linspace(0.0, 1.0, 10001)
+    r = 1e-6 * np.exp(5.0 * t)  # still growing at the end
+    assert settled_time(t, r * np.cos(800 * t), r * np.sin(800 * t), clearance=0.4e-3) is None
+
+
+def test_summarize_skips_the_spiral_growth():
+    """sigma_v of the settled whirl is small; the fixed 30 % window would include the growth
+    (tau = 0.8 s: settled at ~1.8 s of 3 s)."""
+    R, tau, w = 0.2e-3, 0.8, 2 * np.pi * 130.0
+    t = np.linspace(0.0, 3.0, 30001)
+    r = R * (1.0 - np.exp(-t / tau))
+    y, z = r * np.cos(w * t), r * np.sin(w * t)
+    res = Result(t=t, series={"cage_y": y, "cage_z": z}, meta={"guide_clearance": 0.4e-3})
+    s_auto = st.summarize(res)
+    s_fixed = st.summarize(res, settle=False)
+    assert s_auto["settled"] is True
+    # settled when R - r(t) = R exp(-t/tau) falls to 0.1 r_f + (R - r_f), r_f the mean radius
+    # of the last 20 % (the orbit centre there is ~0 by symmetry of the circle)
+    r_f = float(np.mean(r[int(0.8 * t.size):]))
+    expected = tau * np.log(R / (0.1 * r_f + R - r_f))
+    assert s_auto["t_start"] == pytest.approx(expected, abs=1e-3)
+    # the speed of the settled part varies by less than the 10 % band; the fixed window keeps
+    # the growth and scores the same whirl several times less stable
+    assert s_auto["sigma_v"] < 0.1
+    assert s_auto["sigma_v"] < 0.5 * s_fixed["sigma_v"]
