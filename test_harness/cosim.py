@@ -28,7 +28,7 @@ import numpy as np
 from test_harness.fmi_host import OK, WARNING, Model, Slave
 from test_harness.rotor import Rotor
 
-__all__ = ["CoSimResult", "run", "probe_stiffness"]
+__all__ = ["CoSimResult", "run", "probe_stiffness", "FmuBearing", "LibraryBearing"]
 
 _REACT = ["reaction.Fx", "reaction.Fy", "reaction.Fz"]
 _K = {"stiffness.axial": (0, 0), "stiffness.radial_y": (1, 1), "stiffness.radial_z": (2, 2),
@@ -85,33 +85,95 @@ def _exported_stiffness(s: Slave) -> np.ndarray | None:
     return K
 
 
+class FmuBearing:
+    """A bearing FMU instance (mode 0) behind the master's small bearing interface."""
+
+    def __init__(self, model: Model, name: str, rotor: Rotor, exported_stiffness: bool):
+        self.name = name
+        self.s = Slave(model, f"bearing_{name}")
+        st = self.s.initialize(real={**rotor.bearing_static_loads(), "inner_ring.speed": rotor.speed},
+                               integer={"coupling.mode": 0}, boolean={"stiffness.enabled": exported_stiffness})
+        if st > WARNING:
+            raise RuntimeError(f"bearing {name} initialization failed: {self.s.errors()}")
+
+    def stiffness(self, use_exported: bool) -> np.ndarray:
+        K = _exported_stiffness(self.s) if use_exported else None
+        return K if K is not None else probe_stiffness(self.s, 0.0, Rotor.ring_inputs(np.zeros(3), np.zeros(3),
+                                                                                       self.name))
+
+    def force(self) -> np.ndarray:
+        return np.array(self.s.get_real(_REACT))
+
+    def step(self, t: float, h: float, inputs: dict) -> str | None:
+        self.s.set_real(inputs)
+        st = self.s.do_step(t, h)
+        return None if st == OK else f"status {st}: {self.s.errors()[-1:]}"
+
+    def cage(self) -> dict:
+        return dict(zip(_CAGE, self.s.get_real(_CAGE)))
+
+    def close(self) -> None:
+        self.s.call("terminate")
+        self.s.free()
+
+
+class LibraryBearing:
+    """The same bearing stepped through bearing_model directly (the benchmark's reference path)."""
+
+    def __init__(self, model, name: str, rotor: Rotor, exported_stiffness: bool):
+        from bearing_model import BearingSpec, OperatingPoint
+        from bearing_model.simulate import Simulator
+
+        loads = rotor.bearing_static_loads()
+        self.name = name
+        self.sim = Simulator(BearingSpec(), OperatingPoint(rotor.speed, loads["load.axial"], loads["load.radial"]),
+                             "displacement", keep_history=False)
+        self.ref = np.asarray(self.sim._equilibrium_ring_position(), dtype=float)
+        self.sim.set_ring_motion(self.ref, np.zeros(5))
+        self.sim.initialize(ring_pos=self.ref)
+
+    def stiffness(self, use_exported: bool) -> np.ndarray:
+        raise NotImplementedError("the library path is benchmarked with the plain coupling")
+
+    def force(self) -> np.ndarray:
+        return self.sim.reactions()[:3]
+
+    def step(self, t: float, h: float, inputs: dict) -> str | None:
+        names = ("x", "y", "z")
+        pos = self.ref + np.array([inputs.get(f"inner_ring.{n}", 0.0) for n in names] + [0.0, 0.0])
+        vel = np.array([inputs.get(f"inner_ring.v{n}", 0.0) for n in names] + [0.0, 0.0])
+        self.sim.set_ring_motion(pos, vel)
+        st = self.sim.advance(t + h)
+        return None if st.ok else st.message
+
+    def cage(self) -> dict:
+        o, w = self.sim.outputs(), self.sim.window_metrics(None)
+        return {"cage.speed": o["cage_speed"], "cage.slip": o["cage_slip"], "stability.sigma_v": w["sigma_v"],
+                "stability.max_pocket_force": w["max_pocket_force"], "stability.max_land_force": w["max_land_force"]}
+
+    def close(self) -> None:
+        pass
+
+
 def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: float = 5e-3,
         coupling: str = "stiffness", rotor_substep: float = 2e-6, divergence: float = 2e-4,
-        use_exported_stiffness: bool = True) -> CoSimResult:
+        use_exported_stiffness: bool = True, backend: type = FmuBearing) -> CoSimResult:
     """Run the coupled rotor-bearing system; returns a :class:`CoSimResult`.
 
     ``divergence``: a rotor excursion above this [m] stops the run as diverged.
+    ``backend``: :class:`FmuBearing` (the FMUs) or :class:`LibraryBearing` (bearing_model directly).
     """
     if coupling not in ("plain", "stiffness"):
         raise ValueError(f"coupling = {coupling!r}; allowed 'plain' or 'stiffness'")
     t_wall = time.perf_counter()
-    loads = rotor.bearing_static_loads()
-    bearings = {}
-    for name in ("A", "B"):
-        s = Slave(model, f"bearing_{name}")
-        st = s.initialize(real={**loads, "inner_ring.speed": rotor.speed}, integer={"coupling.mode": 0},
-                          boolean={"stiffness.enabled": bool(coupling == "stiffness" and use_exported_stiffness)})
-        if st > WARNING:
-            raise RuntimeError(f"bearing {name} initialization failed: {s.errors()}")
-        bearings[name] = s
+    exported = bool(coupling == "stiffness" and use_exported_stiffness)
+    bearings = {name: backend(model, name, rotor, exported) for name in ("A", "B")}
 
     q, v = np.zeros(3), np.zeros(3)
     Ks = {}
     if coupling == "stiffness":
-        for name, s in bearings.items():
-            K = _exported_stiffness(s) if use_exported_stiffness else None
-            if K is None:
-                K = probe_stiffness(s, 0.0, Rotor.ring_inputs(q, v, name))
+        for name, bearing in bearings.items():
+            K = bearing.stiffness(use_exported_stiffness)
             if name == "B":  # mirror x -> -x: K_xy, K_xz change sign, K_xx does not
                 M = np.diag([-1.0, 1.0, 1.0])
                 K = M @ K @ M
@@ -120,20 +182,19 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
 
     n = int(round(duration / step))
     T, Q, FA, FB = [0.0], [q.copy()], [], []
-    f_prev = {nm: Rotor.shaft_force(bearings[nm].get_real(_REACT), nm) for nm in bearings}
+    f_prev = {nm: Rotor.shaft_force(bearings[nm].force(), nm) for nm in bearings}
     FA.append(f_prev["A"])
     FB.append(f_prev["B"])
     ok, msg, t = True, "ok", 0.0
     for k in range(n):
         t = k * step
         f_new = {}
-        for nm, s in bearings.items():
-            s.set_real(Rotor.ring_inputs(q, v, nm))
-            st = s.do_step(t, step)
-            if st != OK:
-                ok, msg = False, f"bearing {nm} step at t = {t:.6g} s: status {st}: {s.errors()[-1:]}"
+        for nm, bearing in bearings.items():
+            err = bearing.step(t, step, Rotor.ring_inputs(q, v, nm))
+            if err is not None:
+                ok, msg = False, f"bearing {nm} step at t = {t:.6g} s: {err}"
                 break
-            f_new[nm] = Rotor.shaft_force(s.get_real(_REACT), nm)
+            f_new[nm] = Rotor.shaft_force(bearing.force(), nm)
         if not ok:
             break
         f_b = f_new["A"] + f_new["B"]
@@ -160,9 +221,8 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
         if not np.all(np.isfinite(q)) or np.max(np.abs(q)) > divergence:
             ok, msg = False, f"rotor diverged at t = {t + step:.6g} s (|q| = {np.max(np.abs(q)):.3g} m)"
             break
-    cage = dict(zip(_CAGE, bearings["A"].get_real(_CAGE))) if ok else {}
-    for s in bearings.values():
-        s.call("terminate")
-        s.free()
+    cage = bearings["A"].cage() if ok else {}
+    for bearing in bearings.values():
+        bearing.close()
     return CoSimResult(np.array(T), np.array(Q), np.array(FA), np.array(FB), ok, msg, cage,
                        time.perf_counter() - t_wall, K_tot if Ks else None)
