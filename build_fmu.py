@@ -1,4 +1,4 @@
-"""Build the project's FMUs: ``python build_fmu.py [--model bearing|toy] [--dest dist]``.
+"""Build the project's FMUs: ``python build_fmu.py [--model bearing|rotor|toy] [--dest dist]``.
 
 One command builds ``dist/<ModelIdentifier>.fmu`` with pythonfmu 0.7.0 and then
 
@@ -15,7 +15,8 @@ One command builds ``dist/<ModelIdentifier>.fmu`` with pythonfmu 0.7.0 and then
 Packaging: the slave module and a support package are staged under names unlikely to clash
 with another FMU's modules in the same process (pythonfmu imports them into the host's
 interpreter): ``bearing7204ac_slave`` / ``bearing7204ac_toy_slave`` and
-``bearing7204ac_fmu_support`` (plumbing + variables). The bearing FMU does **not** embed the
+``bearing7204ac_fmu_support`` (plumbing, variables, and the rotor model of
+test_harness/rotor.py for the rotor FMU). The bearing FMU does **not** embed the
 physics: it imports ``bearing_model`` (and numpy, numba, scipy) from the host's Python
 environment, so the host must run in an environment where this project is installed
 (``pip install .``); numba then caches its kernels once, beside the installed package.
@@ -36,7 +37,7 @@ from xml.etree import ElementTree as ET
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
 SUPPORT_PACKAGE = "bearing7204ac_fmu_support"
-SUPPORT_FILES = ("plumbing.py", "variables.py")
+SUPPORT_FILES = (SRC / "plumbing.py", SRC / "variables.py", ROOT / "test_harness" / "rotor.py")
 
 sys.path.insert(0, str(ROOT))
 from fmu_src import variables as vt  # noqa: E402
@@ -59,6 +60,9 @@ MODELS: dict[str, ModelSpec] = {
     "bearing": ModelSpec("bearing_fmu.py", "bearing7204ac_slave", "BEARING_VARIABLES", 0.0, 0.02, 1.0e-4,
                          "MoS2-coated 7204AC angular contact ball bearing: ball, cage and ring dynamics "
                          "with Gupta traction (bearing_model); reactions, stiffness and cage stability"),
+    "rotor": ModelSpec("rotor_fmu.py", "bearing7204ac_rotor_slave", "ROTOR_VARIABLES", 0.0, 0.005, 1.0e-5,
+                       "Rigid rotor on a back-to-back bearing pair (translations); couples to two Bearing7204AC "
+                       "FMUs in coupling mode 0"),
     "toy": ModelSpec("toy_fmu.py", "bearing7204ac_toy_slave", "TOY_VARIABLES", 0.0, 1.0, 1.0e-3,
                      "Damped oscillator used to test the FMI plumbing"),
 }
@@ -80,8 +84,8 @@ def stage(spec: ModelSpec, where: Path) -> Path:
     pkg = where / SUPPORT_PACKAGE
     pkg.mkdir(parents=True)
     (pkg / "__init__.py").write_text('"""FMI plumbing and variable tables of the bearing7204ac FMUs."""\n')
-    for name in SUPPORT_FILES:
-        shutil.copy2(SRC / name, pkg / name)
+    for f in SUPPORT_FILES:
+        shutil.copy2(f, pkg / f.name)
     script = where / f"{spec.module}.py"
     shutil.copy2(SRC / spec.source, script)
     return script

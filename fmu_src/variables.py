@@ -37,6 +37,7 @@ UNITS: dict[str, tuple[dict[str, int], dict[str, tuple[float, float]]]] = {
     "Pa": ({"kg": 1, "m": -1, "s": -2}, {"GPa": (1e-9, 0.0)}),
     "kg": ({"kg": 1}, {"g": (1e3, 0.0)}),
     "kg.m2": ({"kg": 1, "m": 2}, {}),
+    "kg.m": ({"kg": 1, "m": 1}, {}),
     "kg/m3": ({"kg": 1, "m": -3}, {}),
     "1/K": ({"K": -1}, {}),
     "m/s2": ({"m": 1, "s": -2}, {}),
@@ -236,5 +237,30 @@ TOY_VARIABLES: tuple[Var, ...] = (
     _o("energy", "N.m", "Mechanical energy (kinetic + spring)"),
 )
 
-#: The rotor FMU (fmu_src/rotor_fmu.py): placeholder rows filled when the rotor lands.
-ROTOR_VARIABLES: tuple[Var, ...] = ()
+def _rotor_rows() -> tuple[Var, ...]:
+    rows = [
+        _p("rotor.mass", "kg", 1.5, "Rotor mass including the disc", 1e-3, 1e4),
+        _p("rotor.unbalance", "kg.m", 2.0e-6, "Static unbalance m_u e of the disc", 0.0, 1.0),
+        _p("rotor.gravity", "m/s2", 9.81, "Gravitational acceleration along +y (y points down)", 0.0, 100.0),
+        _p("rotor.damping", "N.s/m", 0.0, "External viscous damping of the rotor centre", 0.0, 1e7),
+        _p("rotor.speed", "rad/s", 2094.3951023931954, "Shaft speed (drives the unbalance force)", 0.0,
+           6283.185307179586, "rpm"),
+        _p("solver.max_step", "s", 2.0e-6, "Upper bound of the RK4 sub-step", 1e-9, 1e-3, "ms"),
+    ]
+    for b in ("a", "b"):
+        mirror = " (mirrored mounting: x along -x of the rotor)" if b == "b" else ""
+        for c in ("Fx", "Fy", "Fz"):
+            rows.append(_i(f"bearing_{b}.{c}", "N", 0.0, f"Reaction {c} of bearing {b.upper()} on its inner ring, "
+                           f"in the bearing's frame{mirror}", -1e6, 1e6))
+    for b in ("a", "b"):
+        for c, unit, d in (("x", "m", "mm"), ("y", "m", "mm"), ("z", "m", "mm"), ("vx", "m/s", "mm/s"),
+                           ("vy", "m/s", "mm/s"), ("vz", "m/s", "mm/s")):
+            rows.append(_o(f"bearing_{b}.{c}", unit, f"Inner-ring motion {c} imposed on bearing {b.upper()}, in "
+                           f"the bearing's frame", d))
+    for c in ("x", "y", "z"):
+        rows.append(_o(f"rotor.{c}", "m", f"Rotor centre displacement {c} from the static equilibrium", "mm"))
+    return tuple(rows)
+
+
+#: The rotor FMU (fmu_src/rotor_fmu.py), for engines that couple FMUs only (libcosim).
+ROTOR_VARIABLES: tuple[Var, ...] = _rotor_rows()

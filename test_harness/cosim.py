@@ -157,12 +157,19 @@ class LibraryBearing:
 
 def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: float = 5e-3,
         coupling: str = "stiffness", rotor_substep: float = 2e-6, divergence: float = 2e-4,
-        use_exported_stiffness: bool = True, backend: type = FmuBearing) -> CoSimResult:
+        use_exported_stiffness: bool = True, backend: type = FmuBearing,
+        order: str = "gauss-seidel") -> CoSimResult:
     """Run the coupled rotor-bearing system; returns a :class:`CoSimResult`.
 
     ``divergence``: a rotor excursion above this [m] stops the run as diverged.
     ``backend``: :class:`FmuBearing` (the FMUs) or :class:`LibraryBearing` (bearing_model directly).
+    ``order``: "gauss-seidel" (bearings first, the rotor uses their end-of-step forces) or
+    "jacobi" (all step from the same communication point; the rotor uses the forces at the
+    start of the step: what libcosim's fixed-step algorithm does; plain coupling only).
     """
+    if order not in ("gauss-seidel", "jacobi") or (order == "jacobi" and coupling != "plain"):
+        raise ValueError(f"order = {order!r} with coupling = {coupling!r}; allowed 'gauss-seidel', or 'jacobi' "
+                         f"with the plain coupling")
     if coupling not in ("plain", "stiffness"):
         raise ValueError(f"coupling = {coupling!r}; allowed 'plain' or 'stiffness'")
     t_wall = time.perf_counter()
@@ -197,7 +204,8 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
             f_new[nm] = Rotor.shaft_force(bearing.force(), nm)
         if not ok:
             break
-        f_b = f_new["A"] + f_new["B"]
+        f_b = f_new["A"] + f_new["B"] if order == "gauss-seidel" else f_prev["A"] + f_prev["B"]
+        f_prev = f_new
         q0, v0 = q.copy(), v.copy()
 
         def f_bearings(tt, qq, vv, f_b=f_b, q0=q0, v0=v0, t0=t):

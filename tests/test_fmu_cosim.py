@@ -85,3 +85,21 @@ def test_cage_outputs_agree_with_a_standalone_library_run(bearing):
         assert math.isnan(a) == math.isnan(b), (name, a, b)
         if not math.isnan(b):
             assert a == pytest.approx(b, rel=0.25, abs=1.0), (name, a, b)
+
+
+def test_libcosim_runs_the_same_coupled_case(bearing):
+    """libcosim (fixed-step, Jacobi) with the rotor as a second FMU = the fmpy master in Jacobi order."""
+    pytest.importorskip("libcosimpy")
+    from test_harness.libcosim_run import run_libcosim
+
+    h, duration = 1e-5, 2e-3
+    lc = run_libcosim(built("bearing"), built("rotor"), step=h, duration=duration)
+    fm = run(bearing, step=h, duration=duration, coupling="plain", order="jacobi")
+    assert lc.ok and fm.ok
+    n = min(len(lc.t), len(fm.t))
+    np.testing.assert_allclose(lc.t[:n], fm.t[:n], rtol=0, atol=1e-12)
+    amp = float(np.max(np.abs(fm.q)))
+    assert amp > 1e-8
+    assert float(np.max(np.abs(lc.q[:n] - fm.q[:n]))) < 1e-3 * amp
+    assert lc.cage_a["cage.speed"] == pytest.approx(fm.cage_a["cage.speed"], rel=1e-9)
+    assert lc.cage_a["cage.slip"] == pytest.approx(fm.cage_a["cage.slip"], rel=1e-6, abs=1e-12)
