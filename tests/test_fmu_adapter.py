@@ -9,6 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytest.importorskip("pythonfmu")
+pytest.importorskip("fmpy")
+pytest.importorskip("fmu_manipulation_toolbox")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from test_harness.built import built  # noqa: E402

@@ -8,6 +8,9 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
+pytest.importorskip("pythonfmu")
+pytest.importorskip("fmpy")
+pytest.importorskip("fmu_manipulation_toolbox")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import build_fmu  # noqa: E402
