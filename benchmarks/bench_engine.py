@@ -28,21 +28,34 @@ import numpy as np  # noqa: E402
 
 from bearing_model import BearingSpec, OperatingPoint  # noqa: E402
 from bearing_model import state as S  # noqa: E402
-from bearing_model.integrate import _rhs_only  # noqa: E402
+from numba import njit  # noqa: E402
+
+from bearing_model.kernels import rhs  # noqa: E402
 from bearing_model.simulate import SimulationSettings, Simulator  # noqa: E402
 
 
-def _rhs_cost(sim: Simulator, n: int = 20000, **changes) -> float:
-    """Microseconds per right-hand-side evaluation at the simulator's current state."""
+@njit
+def _rhs_loop(n, t, y, P, BP, GN, GW, TL, nd):
+    dy = np.empty(y.shape[0])
+    d = np.empty(nd)
+    acc = 0.0
+    for _ in range(n):
+        rhs(t, y, P, BP, GN, GW, TL, dy, d, False)
+        acc += dy[0]
+    return acc
+
+
+def _rhs_cost(sim: Simulator, n: int = 50000, **changes) -> float:
+    """Microseconds per right-hand-side evaluation at the simulator's current state (a
+    compiled loop, no Python or allocation overhead per call)."""
     m = sim.model
     P = m.P.copy()
     for k, v in changes.items():
         P[S.P[k]] = v
     nd = S.n_diag(sim.z)
-    _rhs_only(sim.t, sim.y, P, m.BP, m.GN, m.GW, m.TL, nd)
+    _rhs_loop(10, sim.t, sim.y, P, m.BP, m.GN, m.GW, m.TL, nd)
     t0 = time.perf_counter()
-    for _ in range(n):
-        _rhs_only(sim.t, sim.y, P, m.BP, m.GN, m.GW, m.TL, nd)
+    _rhs_loop(n, sim.t, sim.y, P, m.BP, m.GN, m.GW, m.TL, nd)
     return (time.perf_counter() - t0) / n * 1e6
 
 
@@ -50,6 +63,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds of the timed run [s]")
     ap.add_argument("--window", type=float, default=0.002, help="window of the scipy comparison [s]")
+    ap.add_argument("--window-start", type=float, default=0.15,
+                    help="start of the comparison window [s] (the cage whirls on the land by then)")
     ap.add_argument("--output-interval", type=float, default=2e-5, help="output spacing [s]")
     args = ap.parse_args()
 
@@ -96,7 +111,7 @@ def main() -> None:
     # --- fast path vs scipy reference on a short window ----------------------------------
     base = Simulator(spec, op, settings=settings)
     base.initialize()
-    base.advance(0.005)
+    base.advance(args.window_start)
     state0 = base.get_state()
     t_a = base.t
     runs = {}
