@@ -28,7 +28,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=1, help="seeds per effect and severity")
     ap.add_argument("--quick", action="store_true", help="4 cases: 2 effects, 1 control, 1 outside the catalogue")
     ap.add_argument("--report", action="store_true", help="write the Markdown report of every case")
+    ap.add_argument("--rescore", action="store_true", help="only re-score <out>/rows.jsonl and print the table")
     a = ap.parse_args(argv)
+    if a.rescore:
+        rows = [json.loads(ln) for ln in (Path(a.out) / "rows.jsonl").read_text().splitlines() if ln.strip()]
+        print(format_table(rows))
+        return 0
     if a.quick:
         cases = [CaseSpec("race_defect_q", 11, "race_defect", 3e-6), CaseSpec("raceway_waviness_q", 12,
                  "raceway_waviness", 0.5e-6), CaseSpec("control_q", 13, None),
@@ -46,7 +51,7 @@ def main(argv=None) -> int:
     print(f"\n{len(rows)} cases in {time.time() - t0:.0f} s")
     conc = sum(1 for r in rows if r.get("C1") and r.get("C2") and r.get("C3") and r.get("C4"))
     print(f"cases meeting C1-C4 (all four): {conc}; C1 literal (sample-by-sample) met: "
-          f"{sum(1 for r in rows if r.get('C1_raw'))}")
+          f"{sum(1 for r in rows if r.get('C1_raw'))}; C2 literal met: {sum(1 for r in rows if r.get('C2_raw'))}")
     (out / "scores.txt").write_text(table + "\n")
     (out / "scores.json").write_text(json.dumps(score_cases(rows), indent=1, default=float))
     return 0

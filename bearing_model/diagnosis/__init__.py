@@ -22,6 +22,25 @@ module              responsibility
 ``pipeline``        :func:`diagnose` (``bearing-sim diagnose <folder> --out <dir>``)
 ``benchmark``       concealed-effect cases from seeds, C1-C4 checks, blind scores, table
 ==================  ==========================================================================
+
+Verdict rules (:func:`.catalogue.select`): a candidate *passes* when Delta BIC >= 6 over the
+calibrated nominal model (chi^2 differences divided by the overdispersion), its leave-one-
+operating-point-out chi^2 gain is positive and it explains >= 20 % of the located cells'
+chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
+several passing candidates within 6 (the report names the measurement that separates the
+leading two); ``none``: no cell survives the false-discovery control (candidates are then
+not fitted); ``unexplained``: cells are located but no candidate passes; a sparse-regression
+correction of the located cells is then fitted and reported as a fitted term.
+
+Quick use::
+
+    from bearing_model.diagnosis import diagnose
+    v = diagnose("recordings/", "out/")      # writes out/verdict.json and out/report.md
+    v["verdict"], v["effect"], v["parameter"]
+
+Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
+0.02 s + window 0.08 s), plus one run per screened candidate; all cached on disk
+(:mod:`.simcache`), so a second recording set at the same points costs little.
 """
 from .pipeline import diagnose
 

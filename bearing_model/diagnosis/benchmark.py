@@ -18,7 +18,7 @@ Concealment per case (diagnosis.md): C1 RMS(with - without) <= 0.3 RMS(noise) on
 channel at every training point, evaluated on the cage-synchronous part of the signal (the
 noise is raised where needed so that it holds, and recorded); the literal sample-by-sample
 version is recorded as C1_raw (it fails where the cage whirl is chaotic: a perturbation
-shifts the whirl phase); C2 RMS(effect) <= 0.5 RMS(nominal - truth without effect); C3 a known larger
+shifts the whirl phase); C2 likewise on the cage-synchronous part (C2_raw: literal); C2 RMS(effect) <= 0.5 RMS(nominal - truth without effect); C3 a known larger
 nuisance (runout, offset, gain error) in the effect's strongest channel; C4 an oracle
 matched filter with the true signature would reject "no effect" at p < 1e-3
 (z_oracle > 3.09). A case failing C4 expects "no discovery".
@@ -98,6 +98,10 @@ def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_ou
     return out
 
 
+class CaseFailed(RuntimeError):
+    """The truth model could not produce the case (an engine run stopped)."""
+
+
 def _lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
     from scipy.signal import bilinear, lfilter
 
@@ -152,6 +156,9 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         w = simulate_channels(truth, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
         wo = w if case.effect is None else simulate_channels(base, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
         nom = simulate_channels(BearingSpec(), op, window, STARTUP, None, cache_dir)
+        for which, r in (("truth", w), ("truth without the effect", wo), ("nominal", nom)):
+            if r["_status"] != "ok" or r["t"].size != nom["t"].size:
+                raise CaseFailed(f"{case.name}: the {which} run at {rpm} rpm / {fa} N stopped: {r['_status']}")
         runs.append((op, w, wo, nom))
     # the effect's contribution to the phase-locked (cage-synchronous) signal, per channel:
     # sqrt(sum_k (|c_k,with| - |c_k,without|)^2 / 2 + dDC^2). Where the cage whirl is chaotic
@@ -160,19 +167,28 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     fs_ = 1.0 / OUTPUT_INTERVAL
     sync = {}
     feats = []
-    for _, w, wo, _ in runs:
+
+    def _sync_diff(fa, fb, ch):
+        acc = float(np.real(fa.value[(ch, "stationary", "DC")] - fb.value[(ch, "stationary", "DC")])) ** 2
+        for kk in range(1, 23):
+            cell = (ch, "cage", kk)
+            if cell in fa.value:
+                acc += 0.5 * (abs(fa.value[cell]) - abs(fb.value[cell])) ** 2
+        return math.sqrt(acc)
+
+    c2_sync = []
+    for _, w, wo, nom in runs:
         fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
         fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
+        fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"])
         feats.append((fw, fo))
         for ch in BASE_NOISE:
             if (ch, "stationary", "DC") not in fw.value:
                 continue
-            acc = float(np.real(fw.value[(ch, "stationary", "DC")] - fo.value[(ch, "stationary", "DC")])) ** 2
-            for k in range(1, 23):
-                cell = (ch, "cage", k)
-                if cell in fw.value:
-                    acc += 0.5 * (abs(fw.value[cell]) - abs(fo.value[cell])) ** 2
-            sync[ch] = max(sync.get(ch, 0.0), math.sqrt(acc))
+            d = _sync_diff(fw, fo, ch)
+            sync[ch] = max(sync.get(ch, 0.0), d)
+            form = _sync_diff(fn, fo, ch)
+            c2_sync.append(d / form if form > 0 else (0.0 if d == 0 else math.inf))
     noise = dict(BASE_NOISE)
     raised = {}
     for ch, v in sync.items():
@@ -186,7 +202,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
                      "cage.guide_clearance": base.cage.guide_clearance,
                      "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3},
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
-    c1, c1_raw, c2, c3, zor = True, True, True, False, 0.0
+    c1, c1_raw, c2, c2_raw, c3, zor = True, True, True, True, False, 0.0
     c2_ratio = []
     for k, (op, w, wo, nom) in enumerate(runs):
         fs = 1.0 / OUTPUT_INTERVAL
@@ -239,11 +255,14 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         write_run(folder, f"run{k + 1:02d}_{int(rad_s_to_rpm(op.shaft_speed))}rpm_{int(op.axial_load)}N", t, out,
                   cond, info, notes=f"benchmark case (truth hidden in {folder.name}_truth.json)")
     if case.effect is not None:
-        c2 = max(c2_ratio) <= 0.5
+        c2 = max(c2_sync) <= 0.5
+        c2_raw = max(c2_ratio) <= 0.5
     rec["C1"] = bool(c1) if case.effect is not None else None
     rec["C1_raw"] = bool(c1_raw) if case.effect is not None else None
     rec["C2"] = bool(c2) if case.effect is not None else None
-    rec["C2_max_ratio"] = float(max(c2_ratio)) if c2_ratio else None
+    rec["C2_raw"] = bool(c2_raw) if case.effect is not None else None
+    rec["C2_max_ratio"] = float(max(c2_sync)) if c2_sync else None
+    rec["C2_raw_max_ratio"] = float(max(c2_ratio)) if c2_ratio else None
     rec["C3"] = bool(c3) if case.effect is not None else None
     rec["z_oracle"] = float(math.sqrt(zor))
     rec["C4"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
@@ -268,7 +287,17 @@ def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report:
     for case in cases:
         t0 = time.time()
         folder = work / case.name
-        rec = generate_case(case, folder, cache_dir, progress=None)
+        try:
+            rec = generate_case(case, folder, cache_dir, progress=None)
+        except CaseFailed as e:
+            row = {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta,
+                   "skipped": str(e)}
+            rows.append(row)
+            with (work / "rows.jsonl").open("a") as fh:
+                fh.write(json.dumps(row, default=float) + "\n")
+            if progress:
+                progress(f"{case.name:28s} skipped: {e}")
+            continue
         (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
         t1 = time.time()
         v = diagnose(folder, work / f"{case.name}_out", progress=False, cache_dir=cache_dir, report=report)
@@ -333,6 +362,8 @@ def score_cases(rows: list) -> dict:
         h = z * math.sqrt(ph * (1 - ph) / n + z * z / (4 * n * n)) / d
         return (c - h, c + h)
 
+    skipped = [r for r in rows if "skipped" in r]
+    rows = [r for r in rows if "skipped" not in r]
     eff = [r for r in rows if r["effect"] in EFFECT_IDS]
     det = [r for r in eff if r.get("C4")]
     ctrl = [r for r in rows if r["effect"] is None]
@@ -356,13 +387,21 @@ def score_cases(rows: list) -> dict:
     gains = [r["heldout_nrmse"].get("gain_located") for r in det if r.get("top1") and r.get("heldout_nrmse")]
     gains = [g for g in gains if g is not None]
     s["heldout_nrmse_gain_median"] = float(np.median(gains)) if gains else math.nan
+    k = sum(g >= 0.30 for g in gains)
+    s["heldout_gain_ge_30pct"] = (k, len(gains), wilson(k, len(gains)))
+    worst = [r["heldout_nrmse"].get("worst_channel_change") for r in det if r.get("top1") and r.get("heldout_nrmse")]
+    worst = [w for w in worst if w is not None]
+    k = sum(w >= -0.05 for w in worst)
+    s["heldout_no_channel_worse_5pct"] = (k, len(worst), wilson(k, len(worst)))
     conc = [r for r in eff if r["C1"] and r["C2"] and r["C3"] and r["C4"]]
     s["fully_concealed_cases"] = len(conc)
+    s["skipped_cases_engine_stopped"] = len(skipped)
     return s
 
 
 def confusion(rows: list) -> tuple:
     """Confusion matrix expected (rows) x answered (columns)."""
+    rows = [r for r in rows if "skipped" not in r]
     lab = lambda r: r["named"] if r["verdict"] == "named" else r["verdict"]  # noqa: E731
     exp = sorted({r["expected"] for r in rows})
     got = sorted({lab(r) for r in rows})
