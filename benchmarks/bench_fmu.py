@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     print(f"largest stable communication step (5 ms runs; fine-step orbit amplitude {amp:.3g} m):")
     for coupling in ("plain", "stiffness"):
         stable = []
-        for h in (2e-5, 5e-5, 1e-4, 2e-4, 4e-4):
+        for h in (2e-5, 5e-5, 1e-4, 2e-4, 4e-4, 8e-4, 1.6e-3):
             r = run(model, step=h, duration=5e-3, coupling=coupling, use_exported_stiffness=False)
             ok = r.ok and float(np.max(np.abs(r.q[:, 1:]))) < 2.0 * amp
             stable.append((h, ok))

@@ -8,8 +8,11 @@ Fixed communication step H. Per macro step [t_k, t_k + H]:
    * ``coupling="plain"``: F_k+1 held constant (explicit coupling), or
    * ``coupling="stiffness"``: F_k+1 - K (q(t) - q_lin(t)), where q_lin is the motion the
      bearing was given and K the bearing stiffness in the rotor frame: the rotor feels the
-     bearing's restoring force when it leaves the imposed path, which keeps the loop stable
-     at communication steps where the explicit coupling diverges.
+     bearing's restoring force when it leaves the imposed path. With ``predict`` (default)
+     the bearings are not given the rotor's current velocity but the straight path to where
+     the rotor goes over the step on the bearings linearised by K (a predictor step of the
+     rotor alone): the imposed path and the rotor's then nearly coincide, which keeps the
+     loop stable at communication steps where the explicit coupling diverges.
 
 K is the FMU's exported ``stiffness.*`` (``stiffness.enabled``) when it is finite and non-zero;
 otherwise the master measures it once at the start through the FMU itself: get the FMU state,
@@ -71,6 +74,20 @@ def probe_stiffness(s: Slave, t: float, inputs: dict, d: float = 1e-7, dt: float
         s.set_real(inputs)
         s.fmu.freeFMUstate(st)
     return K
+
+
+def _rk4(rotor: Rotor, t: float, s_vec: np.ndarray, f_bearings, span: float, max_h: float) -> np.ndarray:
+    """Rotor state after ``span`` [s] of RK4 sub-steps no longer than ``max_h``."""
+    m = max(1, math.ceil(span / max_h - 1e-9))
+    h = span / m
+    for i in range(m):
+        tt = t + i * h
+        k1 = rotor.rhs(tt, s_vec, f_bearings)
+        k2 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k1, f_bearings)
+        k3 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k2, f_bearings)
+        k4 = rotor.rhs(tt + h, s_vec + h * k3, f_bearings)
+        s_vec = s_vec + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s_vec
 
 
 def _exported_stiffness(s: Slave) -> np.ndarray | None:
@@ -158,7 +175,7 @@ class LibraryBearing:
 def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: float = 5e-3,
         coupling: str = "stiffness", rotor_substep: float = 2e-6, divergence: float = 2e-4,
         use_exported_stiffness: bool = True, backend: type = FmuBearing,
-        order: str = "gauss-seidel") -> CoSimResult:
+        order: str = "gauss-seidel", predict: bool = True) -> CoSimResult:
     """Run the coupled rotor-bearing system; returns a :class:`CoSimResult`.
 
     ``divergence``: a rotor excursion above this [m] stops the run as diverged.
@@ -196,8 +213,16 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
     for k in range(n):
         t = k * step
         f_new = {}
+        v_path = v
+        if coupling == "stiffness" and predict:
+            # predictor: the rotor over the step on the bearings linearised about the last state;
+            # the bearings then follow the straight path to the predicted end point
+            f_k = f_prev["A"] + f_prev["B"]
+            sp = _rk4(rotor, t, np.concatenate([q, v]), lambda tt, qq, vv: f_k - K_tot @ (qq - q), step,
+                      rotor_substep)
+            v_path = (sp[:3] - q) / step
         for nm, bearing in bearings.items():
-            err = bearing.step(t, step, Rotor.ring_inputs(q, v, nm))
+            err = bearing.step(t, step, Rotor.ring_inputs(q, v_path, nm))
             if err is not None:
                 ok, msg = False, f"bearing {nm} step at t = {t:.6g} s: {err}"
                 break
@@ -206,21 +231,12 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
             break
         f_b = f_new["A"] + f_new["B"] if order == "gauss-seidel" else f_prev["A"] + f_prev["B"]
         f_prev = f_new
-        q0, v0 = q.copy(), v.copy()
+        q0, v0 = q.copy(), v_path.copy()
 
         def f_bearings(tt, qq, vv, f_b=f_b, q0=q0, v0=v0, t0=t):
             return f_b - K_tot @ (qq - (q0 + v0 * (tt - t0)))
 
-        m = max(1, math.ceil(step / rotor_substep - 1e-9))
-        h = step / m
-        s_vec = np.concatenate([q, v])
-        for i in range(m):
-            tt = t + i * h
-            k1 = rotor.rhs(tt, s_vec, f_bearings)
-            k2 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k1, f_bearings)
-            k3 = rotor.rhs(tt + h / 2, s_vec + h / 2 * k2, f_bearings)
-            k4 = rotor.rhs(tt + h, s_vec + h * k3, f_bearings)
-            s_vec = s_vec + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        s_vec = _rk4(rotor, t, np.concatenate([q, v]), f_bearings, step, rotor_substep)
         q, v = s_vec[:3], s_vec[3:]
         T.append(t + step)
         Q.append(q.copy())

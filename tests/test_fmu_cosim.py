@@ -44,8 +44,8 @@ def test_cosimulation_converges_as_the_step_shrinks(bearing):
 
 
 def test_stiffness_coupling_stable_where_plain_is_not(bearing):
-    plain = run(bearing, step=1e-4, duration=5e-3, coupling="plain")
-    coupled = run(bearing, step=1e-4, duration=5e-3, coupling="stiffness", use_exported_stiffness=False)
+    plain = run(bearing, step=2e-4, duration=5e-3, coupling="plain")
+    coupled = run(bearing, step=2e-4, duration=5e-3, coupling="stiffness", use_exported_stiffness=False)
     fine = run(bearing, step=1e-5, duration=5e-3, coupling="plain")
     assert coupled.ok and fine.ok
     amp = float(np.max(np.abs(fine.q[:, 1:])))
