@@ -26,6 +26,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", default=None, help="engine-run cache folder (default: ~/.cache/bearing_model/diagnosis)")
     ap.add_argument("--controls", type=int, default=30, help="number of control cases (no effect)")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per effect and severity")
+    ap.add_argument("--control-seed", type=int, default=None, help="first control seed (fresh controls)")
+    ap.add_argument("--seed", type=int, default=1000, help="first seed of the effect cases")
     ap.add_argument("--quick", action="store_true", help="4 cases: 2 effects, 1 control, 1 outside the catalogue")
     ap.add_argument("--report", action="store_true", help="write the Markdown report of every case")
     ap.add_argument("--rescore", action="store_true", help="only re-score <out>/rows.jsonl and print the table")
@@ -39,7 +41,7 @@ def main(argv=None) -> int:
                  "raceway_waviness", 0.5e-6), CaseSpec("control_q", 13, None),
                  CaseSpec("outside_q", 14, "out_of_catalogue", 0.6e-6)]
     else:
-        cases = case_list(n_controls=a.controls, seeds_per=a.seeds)
+        cases = case_list(n_controls=a.controls, seeds_per=a.seeds, control_seed0=a.control_seed, seed0=a.seed)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "rows.jsonl").write_text("")

@@ -29,7 +29,7 @@ operating-point-out chi^2 gain is positive and it explains >= 20 % of the locate
 chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
 several passing candidates within 6 (the report names the measurement that separates the
 leading two); ``none``: no cell survives the false-discovery control (candidates are then
-not fitted); ``unexplained``: cells are located but no candidate passes; a sparse-regression
+not fitted), or the discoveries sit at a single operating point only (not systematic); ``unexplained``: cells are located but no candidate passes; a sparse-regression
 correction of the located cells is then fitted and reported as a fitted term.
 
 Quick use::

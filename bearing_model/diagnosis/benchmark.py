@@ -80,18 +80,23 @@ class CaseSpec:
     ops: tuple = DEFAULT_OPS
 
 
-def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_out: int = 2) -> list:
-    """The full benchmark: every effect at two severities x ``seeds_per`` seeds, controls, out-of-catalogue."""
+def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_out: int = 2,
+              control_seed0: int | None = None, seed0: int = 1000) -> list:
+    """The full benchmark: every effect at two severities x ``seeds_per`` seeds, controls, out-of-catalogue.
+
+    ``control_seed0`` starts the control seeds elsewhere (fresh controls for a rule change)."""
     out = []
-    s = 1000
+    s = seed0
     for eid in effects:
         for sev in SEVERITIES[eid]:
             for _ in range(seeds_per):
                 out.append(CaseSpec(f"{eid}_{s}", s, eid, sev))
                 s += 1
+    cs = s if control_seed0 is None else control_seed0
     for _ in range(n_controls):
-        out.append(CaseSpec(f"control_{s}", s, None))
-        s += 1
+        out.append(CaseSpec(f"control_{cs}", cs, None))
+        cs += 1
+    s = max(s, cs) if control_seed0 is None else s
     for _ in range(n_out):
         out.append(CaseSpec(f"outside_{s}", s, "out_of_catalogue", 0.6e-6))
         s += 1

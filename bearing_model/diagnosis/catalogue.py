@@ -33,7 +33,10 @@ cage speed enough that the cage phase drifts by more than ``PHASE_DRIFT_MAX`` ov
 window, the complex difference is meaningless and T is built in magnitudes along the
 nominal phase instead. theta is fitted on the
 training points by a bounded 1-D profile of chi^2 (nuisances from :func:`compare.calibrate`),
-with a 90 % profile interval (Delta chi^2 = 2.71, scaled by chi^2/dof when above 1).
+with a 90 % profile interval (Delta chi^2 = 2.71 x overdispersion), widened to at least
++/- 1.645 jackknife standard errors of the leave-one-point-out estimates. For candidates
+that pass, the template is refined by secant steps: a new engine run at the fitted theta
+replaces the template and theta is refitted (:func:`refine_candidate`).
 Selection: BIC = chi^2 + k ln n (Schwarz 1978), Delta BIC >= 6 "strong" (Kass & Raftery
 1995; Mangan et al. 2017), plus leave-one-operating-point-out validation (the fit on the
 other training points must improve the left-out one).
@@ -58,6 +61,8 @@ STRONG_BIC = 6.0
 PHASE_DRIFT_MAX = 0.3
 #: a named effect must explain at least this fraction of the chi^2 of the located cells
 LOCATED_GAIN_MIN = 0.2
+#: a systematic mismatch must be located at this many operating points at least
+MIN_LOCATED_POINTS = 2
 _Z = 10
 
 
@@ -177,17 +182,26 @@ def screen(located_cells: set) -> list:
     return out
 
 
-def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None) -> None:
-    """One engine run per point at theta_ref; stores T = c(theta_ref) - c_nom in ``p.templates``."""
+def _tref(p: PointData, eid: str) -> float:
+    return p.template_ref.get(eid, effect(eid).ref)
+
+
+def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None,
+                      theta_ref: float | None = None) -> None:
+    """One engine run per point at theta_ref (default: the catalogue's); stores
+    T = c(theta_ref) - c_nom in ``p.templates`` and theta_ref in ``p.template_ref``. With an
+    explicit ``theta_ref`` an existing template is replaced (secant refinement)."""
     from .compare import _sim_features, _vector
 
     e = effect(eid)
+    tr = e.ref if theta_ref is None else float(theta_ref)
     for p in points:
-        if eid in p.templates:
+        if eid in p.templates and theta_ref is None:
             continue
         if progress:
             progress(f"  template {eid} at {p.label}")
-        ch = simulate_channels(e.spec_at(p.spec, e.ref), p.op, p.window, STARTUP, cache_dir=cache_dir)
+        p.template_ref[eid] = tr
+        ch = simulate_channels(e.spec_at(p.spec, tr), p.op, p.window, STARTUP, cache_dir=cache_dir)
         fs = _sim_features(ch, p.spec.geometry.n_balls)
         if ch["_status"] != "ok":
             p.templates[eid] = np.zeros_like(p.nom)
@@ -205,7 +219,7 @@ def _chi2(points, cal, eid, theta, roles=("train",), cells: set | None = None) -
     for p in points:
         if p.role not in roles:
             continue
-        ex = None if (eid is None or theta == 0.0) else (theta / effect(eid).ref) * p.templates[eid]
+        ex = None if (eid is None or theta == 0.0) else (theta / _tref(p, eid)) * p.templates[eid]
         z = cell_z(p, predict(p, cal, ex))
         m = scored_mask(p)
         if cells is not None:
@@ -297,21 +311,42 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
         lg = 1.0 - l1 / l0 if l0 > 0 else 0.0
     # leave one training point out
     loo = 0.0
+    th_loo = []
     if len(train) >= 2:
         for p_out in train:
             rest = [q for q in train if q is not p_out]
             g2, c2 = _profile(rest, cal, eid)
             t2 = float(g2[int(np.argmin(c2))])
+            th_loo.append(t2)
             loo += _chi2_point(p_out, cal, None, 0.0) - _chi2_point(p_out, cal, eid, t2)
+        # widen by the jackknife spread of the leave-one-point-out estimates (Efron & Stein
+        # 1981): the profile interval alone ignores template and model-form error
+        nl = len(th_loo)
+        sj = math.sqrt((nl - 1) / nl * float(np.sum((np.array(th_loo) - np.mean(th_loo)) ** 2)))
+        lo_b, hi_b = effect(eid).bounds
+        interval = (max(lo_b, min(interval[0], th - 1.645 * sj)), min(hi_b, max(interval[1], th + 1.645 * sj)))
     held = [p for p in points if p.role == "heldout"]
     hg = sum(_chi2_point(p, cal, None, 0.0) - _chi2_point(p, cal, eid, th) for p in held)
     return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)
 
 
+def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", located: set | None = None,
+                     cache_dir=None, iterations: int = 2) -> "Fit":
+    """Secant refinement of a linearised template: rerun the engine at the fitted theta (one
+    run per point), refit; at most ``iterations`` times, while theta moves by > 10 %."""
+    for _ in range(iterations):
+        ref = _tref(points[0], fit.id)
+        if fit.theta == 0.0 or abs(fit.theta - ref) <= 0.1 * abs(ref):
+            break
+        compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=fit.theta)
+        fit = fit_candidate(points, cal, fit.id, fit.signature_hits, located)
+    return fit
+
+
 def extra_for(points: list[PointData], eid: str, theta: float) -> dict:
     """label -> complex cell change of the fitted effect."""
     e = effect(eid)
-    return {p.label: (theta / e.ref) * p.templates[eid] for p in points}
+    return {p.label: (theta / _tref(p, e.id)) * p.templates[eid] for p in points}
 
 
 @dataclass
@@ -330,8 +365,8 @@ def _separating(points, cal, a: Fit, b: Fit) -> str:
     ea, eb = effect(a.id), effect(b.id)
     best = (0.0, None, None)
     for p in points:
-        pa = predict(p, cal, (a.theta / ea.ref) * p.templates[a.id])
-        pb = predict(p, cal, (b.theta / eb.ref) * p.templates[b.id])
+        pa = predict(p, cal, (a.theta / _tref(p, a.id)) * p.templates[a.id])
+        pb = predict(p, cal, (b.theta / _tref(p, b.id)) * p.templates[b.id])
         den = np.hypot(p.sig_meas, p.sig_form) + 1e-300
         d = np.abs(pa - pb) / den
         d[~scored_mask(p)] = 0
@@ -347,9 +382,16 @@ def _separating(points, cal, a: Fit, b: Fit) -> str:
     return msg
 
 
-def select(points: list[PointData], cal: Calibration, fits: list, located: bool) -> Verdict:
-    """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`)."""
+def select(points: list[PointData], cal: Calibration, fits: list, located: bool, n_located_points: int = 2) -> Verdict:
+    """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`).
+
+    ``n_located_points``: number of operating points with a discovery; a mismatch found at a
+    single point only is not taken as systematic (a missing physical effect acts at every
+    point; diagnosis.md: effects are told apart across operating points)."""
     fits = sorted(fits, key=lambda f: (f.passes, f.delta_bic), reverse=True)
+    if located and n_located_points < MIN_LOCATED_POINTS:
+        return Verdict("none", None, fits, f"discoveries at {n_located_points} operating point(s) only "
+                                           f"(< {MIN_LOCATED_POINTS}): not a systematic mismatch")
     passing = [f for f in fits if f.passes]
     if not passing:
         if located:

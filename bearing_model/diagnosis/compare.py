@@ -110,6 +110,7 @@ class PointData:
     meas_features: FeatureSet | None = None
     sim_channels: dict | None = None
     templates: dict = field(default_factory=dict)
+    template_ref: dict = field(default_factory=dict)   #: effect id -> theta of its template run
 
     def index(self, cell) -> int:
         return self.cells.index(cell)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import compute_templates, extra_for, fit_candidate, screen, select, effect
+from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
 from .compare import calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import locate, summarize_cells
 from .recording import read_recording_set
@@ -93,7 +93,14 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         f = fits[-1]
         say(f"  {eid}: theta {f.theta:.3g} {effect(eid).unit}, Delta BIC {f.delta_bic:.1f}, LOO gain "
             f"{f.loo_gain:.1f}, located explained {100 * f.located_gain:.0f} % (phi {f.overdispersion:.2f})")
-    v = select(points, cal, fits, bool(train_cells))
+    for i, f in enumerate(sorted(fits, key=lambda f: f.delta_bic, reverse=True)[:3]):
+        if f.passes:
+            g = refine_candidate(points, cal, f, loc_pairs, cache_dir=cache_dir)
+            fits[fits.index(f)] = g
+            say(f"  refined {g.id}: theta {g.theta:.3g} {effect(g.id).unit}, Delta BIC {g.delta_bic:.1f}, "
+                f"90 % interval [{g.interval[0]:.3g}, {g.interval[1]:.3g}]")
+    n_pts = len({d["operating_point"] for d in loc.discoveries})
+    v = select(points, cal, fits, bool(train_cells), n_pts)
     extra = None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
