@@ -51,6 +51,7 @@ OUTPUT_UNITS: dict[str, str] = {
     "mean_cage_slip": "-",
     "mean_friction_torque": "N m",
     "result_status": "",
+    "settled": "",
     "t_start": "s",
     "t_end": "s",
     "n_samples": "",
