@@ -83,7 +83,11 @@ def stage(spec: ModelSpec, where: Path) -> Path:
     """Copy the slave and the support package under their unique names; return the script."""
     pkg = where / SUPPORT_PACKAGE
     pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text('"""FMI plumbing and variable tables of the bearing7204ac FMUs."""\n')
+    # Import every submodule with the package: pythonfmu imports it into the host's interpreter
+    # once, from the first FMU's resources, and hosts delete extraction folders (fmpy's
+    # simulate_fmu does after each run), so a submodule imported later could be gone.
+    (pkg / "__init__.py").write_text('"""FMI plumbing and variable tables of the bearing7204ac FMUs."""\n'
+                                     + "".join(f"from . import {f.stem}  # noqa: F401\n" for f in SUPPORT_FILES))
     for f in SUPPORT_FILES:
         shutil.copy2(f, pkg / f.name)
     script = where / f"{spec.module}.py"
@@ -215,10 +219,14 @@ def build(model: str = "bearing", dest: Path | str = ROOT / "dist", exit_guard: 
             p = stage_dir / SUPPORT_PACKAGE / "plumbing.py"
             p.write_text(p.read_text().replace("        install_exit_guard(self.resources)\n", ""))
         out_dir = Path(td) / "out"
+        before = set(sys.modules)
         fmu = Path(FmuBuilder.build_FMU(script, dest=out_dir, project_files=[stage_dir / SUPPORT_PACKAGE],
                                         canGetAndSetFMUstate=True, canSerializeFMUstate=True))
-        for k in [k for k in sys.modules if k == spec.module or k.startswith(SUPPORT_PACKAGE)]:
+        # forget what the build imported from the staging directory (deleted below), but keep
+        # a support package that a loaded FMU had imported before the build
+        for k in [k for k in sys.modules if k not in before and (k == spec.module or k.startswith(SUPPORT_PACKAGE))]:
             del sys.modules[k]
+        sys.path[:] = [p for p in sys.path if not p.startswith(td)]
         with zipfile.ZipFile(fmu) as z:
             md = model_description(z.read("modelDescription.xml"), spec, table)
         rewrite(fmu, md)

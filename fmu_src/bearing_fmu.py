@@ -15,9 +15,9 @@ adapter maps the variable table (:data:`variables.BEARING_VARIABLES`) to a
 * ``fmi2DoStep(t, h)``: push the inputs (shaft speed; loads in mode 1, ring motion held
   linear over the step in mode 0), ``Simulator.advance(t + h)``; the engine sub-steps with
   its own error control under ``solver.max_step``, so any communication step works.
-* Outputs: reactions and instantaneous cage outputs after every step; the window metrics
-  (sigma_v, orbit class, window maxima) and the stiffness (10 static solves, ~1 s) only when
-  a master reads them, once per communication point. The stiffness is opt-in
+* Outputs are computed from the engine when a master first reads them after a step
+  (reactions, instantaneous cage outputs, window metrics, stiffness: each group at most once
+  per communication point), so a master pays only for what it reads. The stiffness is opt-in
   (``stiffness.enabled``, else NaN): importers that record every output at every step
   (fmpy's simulate_fmu does) would otherwise pay ~1 s per communication point.
 * State: the engine's ``get_state`` array plus the variable values; restoring into an
@@ -60,7 +60,7 @@ class Bearing7204AC(plumbing.TableSlave):
         self.sim = None
         self.ring_ref = np.zeros(5)  # mode 0: equilibrium ring position the inputs are relative to
         self.t0 = 0.0  # FMU time of the engine's t = 0 [s]
-        self._dirty = {"stiffness": True, "window": True}
+        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "window": True}
         self._sig = None  # fixed-parameter signature the Simulator was built for
 
     # -- parameters -> bearing_model -------------------------------------------------------
@@ -142,33 +142,36 @@ class Bearing7204AC(plumbing.TableSlave):
         return st.ok, st.message
 
     def _refresh(self) -> None:
-        """Cheap outputs now; mark the expensive ones for computation on read."""
-        sim, v = self.sim, self.values
-        r = sim.reactions()
-        for name, x in zip(_REACTIONS, r):
-            v[name] = float(x)
-        out = sim.outputs()
-        for name, key in _INSTANT.items():
-            v[name] = float(out[key])
-        self._dirty = {"stiffness": True, "window": True}
-        if not v["stiffness.enabled"]:
+        """After a step or a restore: every output is recomputed from the engine when first read."""
+        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "window": True}
+        if not self.values["stiffness.enabled"]:
             for name in _STIFFNESS:
-                v[name] = math.nan
+                self.values[name] = math.nan
 
     def _ensure(self, names) -> None:
+        """Compute the output groups that ``names`` need and that are stale (lazy outputs)."""
         if self.sim is None or self.mode != "stepping" or self.failed is not None:
             return
-        v = self.values
-        if self._dirty["window"] and any(n in _WINDOW for n in names):
-            w = self.sim.window_metrics(None)
+        v, d, sim = self.values, self._dirty, self.sim
+        if d["reactions"] and any(n in _REACTIONS for n in names):
+            for name, x in zip(_REACTIONS, sim.reactions()):
+                v[name] = float(x)
+            d["reactions"] = False
+        if d["instant"] and any(n in _INSTANT for n in names):
+            out = sim.outputs()
+            for name, key in _INSTANT.items():
+                v[name] = float(out[key])
+            d["instant"] = False
+        if d["window"] and any(n in _WINDOW for n in names):
+            w = sim.window_metrics(None)
             for name, key in _WINDOW.items():
                 v[name] = int(w[key]) if name == "stability.orbit_class" else float(w[key])
-            self._dirty["window"] = False
-        if self._dirty["stiffness"] and self.values["stiffness.enabled"] and any(n in _STIFFNESS for n in names):
-            K = self.sim.stiffness()
+            d["window"] = False
+        if d["stiffness"] and v["stiffness.enabled"] and any(n in _STIFFNESS for n in names):
+            K = sim.stiffness()
             for name, (i, j) in _STIFFNESS.items():
                 v[name] = float(K[i, j])
-            self._dirty["stiffness"] = False
+            d["stiffness"] = False
 
     def _names(self, vrs) -> list[str]:
         out = []
@@ -207,4 +210,4 @@ class Bearing7204AC(plumbing.TableSlave):
         self.t0 = float(arr[0])
         self.ring_ref = arr[1:6].copy()
         self.sim.set_state(arr[6:])
-        self._dirty = {"stiffness": True, "window": True}
+        self._refresh()

@@ -50,8 +50,9 @@ class CoSimResult:
     ok: bool
     message: str
     cage_a: dict = field(default_factory=dict)
-    wall: float = 0.0
+    wall: float = 0.0  # whole run, initialization included [s]
     stiffness: np.ndarray | None = None
+    wall_steps: float = 0.0  # the stepping loop only [s]
 
 
 def probe_stiffness(s: Slave, t: float, inputs: dict, d: float = 1e-7, dt: float = 1e-7) -> np.ndarray:
@@ -149,8 +150,23 @@ class LibraryBearing:
         self.sim.set_ring_motion(self.ref, np.zeros(5))
         self.sim.initialize(ring_pos=self.ref)
 
-    def stiffness(self, use_exported: bool) -> np.ndarray:
-        raise NotImplementedError("the library path is benchmarked with the plain coupling")
+    def stiffness(self, use_exported: bool, d: float = 1e-7, dt: float = 1e-7) -> np.ndarray:
+        """The same probe as :func:`probe_stiffness`, through the Simulator's get/set_state."""
+        st = self.sim.get_state()
+        K = np.zeros((3, 3))
+        for j in range(3):
+            f = []
+            for sgn in (1.0, -1.0):
+                self.sim.set_state(st)
+                pos = self.ref.copy()
+                pos[j] += sgn * d
+                self.sim.set_ring_motion(pos, np.zeros(5))
+                if not self.sim.advance(self.sim.t + dt).ok:
+                    raise RuntimeError("stiffness probe step failed")
+                f.append(self.force())
+            K[:, j] = -(f[0] - f[1]) / (2.0 * d)
+        self.sim.set_state(st)
+        return K
 
     def force(self) -> np.ndarray:
         return self.sim.reactions()[:3]
@@ -205,6 +221,7 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
     K_tot = sum(Ks.values()) if Ks else np.zeros((3, 3))
 
     n = int(round(duration / step))
+    t_loop = time.perf_counter()
     T, Q, FA, FB = [0.0], [q.copy()], [], []
     f_prev = {nm: Rotor.shaft_force(bearings[nm].force(), nm) for nm in bearings}
     FA.append(f_prev["A"])
@@ -248,5 +265,6 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
     cage = bearings["A"].cage() if ok else {}
     for bearing in bearings.values():
         bearing.close()
+    t_end = time.perf_counter()
     return CoSimResult(np.array(T), np.array(Q), np.array(FA), np.array(FB), ok, msg, cage,
-                       time.perf_counter() - t_wall, K_tot if Ks else None)
+                       t_end - t_wall, K_tot if Ks else None, t_end - t_loop)

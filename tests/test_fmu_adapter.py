@@ -164,3 +164,14 @@ def test_bearing_displacement_mode_carries_the_static_load_at_zero_input(bearing
     fy2 = s.get_real(["reaction.Fy"])[0]
     assert fy2 < fy - 20.0  # pushing the ring along +y raises the bearing's restoring force
     s.free()
+
+
+def test_two_project_fmus_in_one_process_after_the_first_is_deleted():
+    """fmpy's simulate_fmu deletes its extraction after each run; the support package imported
+    from the first FMU must still serve the second (all its submodules are imported at once)."""
+    from fmpy import simulate_fmu
+
+    r1 = simulate_fmu(built("toy"), stop_time=0.01)
+    r2 = simulate_fmu(built("rotor"), stop_time=1e-4, output_interval=1e-5)
+    assert len(r1) > 1 and len(r2) > 1
+    assert np.all(np.isfinite(r2["rotor.y"]))
