@@ -62,6 +62,7 @@ class Bearing7204AC(plumbing.TableSlave):
         self.t0 = 0.0  # FMU time of the engine's t = 0 [s]
         self._dirty = {"reactions": True, "instant": True, "stiffness": True, "window": True}
         self._sig = None  # fixed-parameter signature the Simulator was built for
+        self._pushed_speed = None
 
     # -- parameters -> bearing_model -------------------------------------------------------
     def _fixed_signature(self) -> tuple:
@@ -95,6 +96,7 @@ class Bearing7204AC(plumbing.TableSlave):
                 self.log(f"static start residual {info.get('residual_N', math.nan):.3g} N (not converged); "
                          f"the run starts from it anyway", plumbing.Fmi2Status.warning)
         self.sim, self._sig = sim, self._fixed_signature()
+        self._pushed_speed = None  # shaft speed last given to the Simulator [rad/s]
         return sim
 
     def _ring_motion(self) -> tuple[np.ndarray, np.ndarray]:
@@ -124,13 +126,19 @@ class Bearing7204AC(plumbing.TableSlave):
             raise ValueError(f"{var.name} is an input of coupling.mode 1 (load-driven); this instance has "
                              f"coupling.mode = 0 (displacement-driven): the ring motion is imposed")
 
+    def _free_input(self, var) -> bool:
+        mode0 = self.values["coupling.mode"] == 0
+        return var.name == "inner_ring.speed" or (var.name in _RING_POS + _RING_VEL if mode0 else var.name in _LOADS)
+
     # -- stepping ----------------------------------------------------------------------------
     def _advance(self, t_end: float) -> tuple[bool, str]:
         sim, v = self.sim, self.values
         if sim is None:
             return False, "the bearing was not initialized"
         try:
-            sim.set_shaft_speed(v["inner_ring.speed"])
+            if v["inner_ring.speed"] != self._pushed_speed:
+                sim.set_shaft_speed(v["inner_ring.speed"])
+                self._pushed_speed = v["inner_ring.speed"]
             if sim.mode == "load":
                 sim.set_loads(v["load.axial"], v["load.radial"], v["load.moment"])
             else:
@@ -210,4 +218,5 @@ class Bearing7204AC(plumbing.TableSlave):
         self.t0 = float(arr[0])
         self.ring_ref = arr[1:6].copy()
         self.sim.set_state(arr[6:])
+        self._pushed_speed = None
         self._refresh()

@@ -169,6 +169,7 @@ class TableSlave(Fmi2Slave):
         self.refusal: str | None = None  # latched refusal (see module docstring)
         self.failed: str | None = None  # set when the model itself failed; steps are refused
         self._by_vr: dict[int, Var] = {}
+        self._fast: dict[int, tuple[str, float, float]] = {}
         for v in self.VARIABLES:
             self.values[v.name] = self._default(v)
             self._register(v)
@@ -231,9 +232,29 @@ class TableSlave(Fmi2Slave):
     def _check_set(self, v: Var, value: Any) -> None:
         """Model-specific refusals; raise ValueError naming the variable."""
 
+    def _free_input(self, v: Var) -> bool:
+        """True if ``_check_set`` can never refuse a value of input ``v`` in the current
+        configuration (such inputs take the fast path of the setters while stepping)."""
+        return True
+
+    def _update_fast_path(self) -> None:
+        self._fast = {}
+        if self.mode != "stepping":
+            return
+        for vr, v in self._by_vr.items():
+            if v.causality == "input" and v.type == "Real" and self._free_input(v):
+                self._fast[vr] = (v.name, -math.inf if v.min is None else v.min, math.inf if v.max is None else v.max)
+
     def _set(self, vrs, values, type_name: str, fn: str) -> None:
+        fast = self._fast if type_name == "Real" else {}
         try:
             for vr, value in zip(vrs, values):
+                f = fast.get(vr)
+                if f is not None:  # a Real input while stepping: range check only (NaN fails it)
+                    x = float(value)
+                    if f[1] <= x <= f[2]:
+                        self.values[f[0]] = x
+                        continue
                 v = self._by_vr.get(int(vr))
                 try:
                     if v is None:
@@ -320,6 +341,7 @@ class TableSlave(Fmi2Slave):
         except Exception as e:
             self.failed = f"initialization failed: {type(e).__name__}: {e}"
             self._error(self.failed, latch=False)
+        self._update_fast_path()
 
     def do_step(self, current_time, step_size, no_set_fmu_state_prior=False):
         try:
@@ -356,6 +378,7 @@ class TableSlave(Fmi2Slave):
 
     def terminate(self):
         self.mode = "terminated"
+        self._fast = {}
 
     # -- state -------------------------------------------------------------------------
     def _get_fmu_state(self):
@@ -394,6 +417,8 @@ class TableSlave(Fmi2Slave):
             except Exception:
                 self.values, self.time, self.mode, self.refusal, self.failed = saved
                 raise
+            finally:
+                self._update_fast_path()
         except Exception as e:
             self._error(f"fmi2SetFMUstate refused: {type(e).__name__}: {e}")
 

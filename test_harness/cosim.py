@@ -113,6 +113,8 @@ class FmuBearing:
                                integer={"coupling.mode": 0}, boolean={"stiffness.enabled": exported_stiffness})
         if st > WARNING:
             raise RuntimeError(f"bearing {name} initialization failed: {self.s.errors()}")
+        self._in_vrs = None
+        self._react_vrs = [self.s.vr(n) for n in _REACT]
 
     def stiffness(self, use_exported: bool) -> np.ndarray:
         K = _exported_stiffness(self.s) if use_exported else None
@@ -120,10 +122,12 @@ class FmuBearing:
                                                                                        self.name))
 
     def force(self) -> np.ndarray:
-        return np.array(self.s.get_real(_REACT))
+        return np.array(self.s.fmu.getReal(self._react_vrs))
 
     def step(self, t: float, h: float, inputs: dict) -> str | None:
-        self.s.set_real(inputs)
+        if self._in_vrs is None:
+            self._in_vrs = [self.s.vr(n) for n in inputs]
+        self.s.call("setReal", self._in_vrs, list(inputs.values()))
         st = self.s.do_step(t, h)
         return None if st == OK else f"status {st}: {self.s.errors()[-1:]}"
 
