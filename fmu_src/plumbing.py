@@ -243,7 +243,9 @@ class TableSlave(Fmi2Slave):
             return
         for vr, v in self._by_vr.items():
             if v.causality == "input" and v.type == "Real" and self._free_input(v):
-                self._fast[vr] = (v.name, -math.inf if v.min is None else v.min, math.inf if v.max is None else v.max)
+                big = sys.float_info.max  # finite bounds: inf and NaN fail the fast check
+                self._fast[vr] = (v.name, -big if v.min is None else max(v.min, -big),
+                                  big if v.max is None else min(v.max, big))
 
     def _set(self, vrs, values, type_name: str, fn: str) -> None:
         fast = self._fast if type_name == "Real" else {}
