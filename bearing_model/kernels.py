@@ -156,12 +156,9 @@ def _race_contact(
     fbz = -Q * nz
     diss = Qd * ddot
     pe = 0.4 * K * delta * delta * sq
-    # ellipse major axis eta = n x t (in the meridian plane, normal to n)
+    # ellipse major axis eta = n x t (in the meridian plane); n lies in the meridian plane
+    # of the groove and t is normal to it, both unit vectors, so eta is a unit vector too
     ex, ey, ez = _cross(nx, ny, nz, tx, ty, tz)
-    en = math.sqrt(ex * ex + ey * ey + ez * ez) + _TINY
-    ex /= en
-    ey /= en
-    ez /= en
     # contact size from the elastic load: (K delta^1.5)^(1/3) = K^(1/3) sqrt(delta)
     q13 = Kc3 * sq
     a = acoef * q13
@@ -215,11 +212,14 @@ def _race_contact(
             sy = s0y + eta * s1y - h * s2y
             sz = s0z + eta * s1z - h * s2z
             s2 = sx * sx + sy * sy + sz * sz
-            sm = math.sqrt(s2)
+            inv = 1.0 / math.sqrt(s2 + reg2)
+            # regularised sliding speed s^2 / sqrt(s^2 + s_reg^2): equals |s| to 1e-8 above
+            # 1e-2 m/s (s_reg = 1e-4 m/s) and vanishes smoothly at zero slip
+            sm = s2 * inv
             mu = (A + B * sm) * math.exp(-C * sm) + Dd
             if mu < 0.0:
                 mu = 0.0
-            f = -mu_scale * mu * Q * GW[k] / math.sqrt(s2 + reg2)
+            f = -mu_scale * mu * Q * GW[k] * inv
             ftx = f * sx
             fty = f * sy
             ftz = f * sz
