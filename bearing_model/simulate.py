@@ -406,7 +406,7 @@ class Simulator:
             if ring_pos is None:
                 ring_pos = np.array([self.P[S.P[n]] for n in ("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")])
                 if not np.any(ring_pos):
-                    ring_pos = self._equilibrium_ring_position()
+                    ring_pos = self.equilibrium_ring_position()
                     self.set_ring_motion(ring_pos, np.zeros(5))
             ring_pos = np.asarray(ring_pos, dtype=float)
         y, info = static_start(self.model, self.mode, ring_pos)
@@ -427,9 +427,11 @@ class Simulator:
         self.start_info = info
         return info
 
-    def _equilibrium_ring_position(self) -> np.ndarray:
-        """Ring position that carries the operating point's loads (a load-mode static solve)."""
-        m = assemble(self.spec, self.op, "load")
+    def equilibrium_ring_position(self) -> np.ndarray:
+        """Ring position (x, y, z, theta_y, theta_z) [m, rad] that carries the operating
+        point's loads: a load-mode static solve at the current speed."""
+        op = dataclasses.replace(self.op, shaft_speed=float(self.P[S.P["omega_i"]]))
+        m = assemble(self.spec, op, "load")
         y, _ = static_start(m, "load")
         r0 = S.ring0(self.z)
         return y[r0:r0 + 5].copy()
@@ -503,6 +505,8 @@ class Simulator:
             self._hist_D.append(Dg.copy())
             self._hist_W.append(np.full(T.size, self.P[S.P["omega_i"]]))
 
+    _equilibrium_ring_position = equilibrium_ring_position  # former private name
+
     # -- outputs -------------------------------------------------------------------------
     def _diag_now(self):
         m = self.model
@@ -519,7 +523,7 @@ class Simulator:
         by central differences of the static equilibrium (balls re-equilibrated) about the
         current ring position at the current speed."""
         r0 = S.ring0(self.z)
-        base = self.y[r0:r0 + 5].copy() if self.y is not None else self._equilibrium_ring_position()
+        base = self.y[r0:r0 + 5].copy() if self.y is not None else self.equilibrium_ring_position()
         m = assemble(self.spec, dataclasses.replace(self.op, shaft_speed=float(self.P[S.P["omega_i"]])),
                      "displacement")
         steps = np.array([step, step, step, step * 10, step * 10])
@@ -530,6 +534,10 @@ class Simulator:
                 pos = base.copy()
                 pos[k] += sgn * steps[k]
                 y, _ = static_start(m, "displacement", pos)
+                # the kernel reads the imposed ring position from P
+                for kk, name in enumerate(("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")):
+                    m.P[S.P[name]] = pos[kk]
+                m.P[S.P["t_ref"]] = 0.0
                 d, _ = diagnostics(0.0, y, m.P, m.BP, m.GN, m.GW, m.TL, self._nd)
                 f.append(np.array([d[S.D[n]] for n in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")]))
             K[:, k] = -(f[0] - f[1]) / (2.0 * steps[k])

@@ -86,7 +86,7 @@ class Bearing7204AC(plumbing.TableSlave):
             if mode == "displacement":
                 # reference position: the ring's static equilibrium under load.* (the engine's
                 # own start convention for a displacement-mode run)
-                self.ring_ref = np.asarray(sim._equilibrium_ring_position(), dtype=float)
+                self.ring_ref = np.asarray(sim.equilibrium_ring_position(), dtype=float)
                 pos, vel = self._ring_motion()
                 sim.set_ring_motion(pos, vel)
                 info = sim.initialize(ring_pos=pos)

@@ -150,7 +150,7 @@ class LibraryBearing:
         self.name = name
         self.sim = Simulator(BearingSpec(), OperatingPoint(rotor.speed, loads["load.axial"], loads["load.radial"]),
                              "displacement", keep_history=False)
-        self.ref = np.asarray(self.sim._equilibrium_ring_position(), dtype=float)
+        self.ref = np.asarray(self.sim.equilibrium_ring_position(), dtype=float)
         self.sim.set_ring_motion(self.ref, np.zeros(5))
         self.sim.initialize(ring_pos=self.ref)
 

@@ -624,3 +624,21 @@ def test_simulate_reports_divergence_with_outputs():
     assert res.status != "ok" and "penetration" in res.status, res.status
     assert res.t.size >= 1 and res.t[0] == 0.0
     assert np.all(np.isfinite(res["Qi"]))
+
+
+@needs_qs
+def test_simulator_stiffness_matches_jones_harris():
+    """Simulator.stiffness (finite differences of the static start, balls re-equilibrated)
+    against the independent Jones-Harris stiffness without the gyroscopic moment (the start
+    has none), tilt held: the diagonal within 1 % (both solve the same contact laws; the
+    difference is the finite-difference step and the kinematics of the centrifugal load), and
+    the axial-radial coupling term K[0, 1] within 5 % of it."""
+    spec, op = BearingSpec(), OperatingPoint()
+    sim = Simulator(spec, op, mode="displacement")
+    sim.initialize()
+    K = sim.stiffness()
+    Kq = qs.stiffness(spec, op, include_gyroscopic=False, tilt="fixed")
+    print("diag", np.diag(K), np.diag(Kq))
+    np.testing.assert_allclose(np.diag(K), np.diag(Kq), rtol=1e-2)
+    assert K[0, 1] == pytest.approx(Kq[0, 1], rel=5e-2)
+    assert np.all(np.diag(K) > 0)
