@@ -62,10 +62,11 @@ def _rhs_cost(sim: Simulator, n: int = 50000, **changes) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds of the timed run [s]")
-    ap.add_argument("--window", type=float, default=0.002, help="window of the scipy comparison [s]")
+    ap.add_argument("--window", type=float, default=0.01, help="window of the scipy comparison [s]")
     ap.add_argument("--window-start", type=float, default=0.15,
                     help="start of the comparison window [s] (the cage whirls on the land by then)")
-    ap.add_argument("--output-interval", type=float, default=2e-5, help="output spacing [s]")
+    ap.add_argument("--output-interval", type=float, default=1e-4,
+                    help="output spacing [s] (1e-4 s: ~75 samples per cage revolution, as the studies)")
     args = ap.parse_args()
 
     spec, op = BearingSpec(), OperatingPoint()
