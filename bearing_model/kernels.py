@@ -57,51 +57,55 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-# Eq. (2) coefficients are tabulated against ln(Wbar) (TABLE_N points, linear interpolation):
-# A = A0 Wbar^A1 is exp(linear in ln Wbar), so the interpolation error is (h X1)^2 / 8, below
-# 4e-6 relative for the fitted exponents; this replaces four exp() per contact evaluation.
-TABLE_N = 1024
-TABLE_LN_MIN = math.log(1e-8)
-TABLE_LN_MAX = math.log(1e-1)
+# Eq. (2) coefficients are tabulated per contact type (inner, outer) against q = Q^(1/3)
+# (TABLE_N points up to TABLE_Q13_MAX, linear interpolation). The contact already has
+# q = K^(1/3) sqrt(delta), so the lookup needs no transcendental function; this replaces a
+# log and four exp per contact evaluation. X = X0 (Q / E*R^2)^X1 is smooth in q above the
+# first few grid points: the interpolation error is below 4e-5 relative for Q > 0.1 N (the
+# grid spacing is 6e-3 N^(1/3)); below, the contact carries less than 0.1 N.
+TABLE_N = 4096
+TABLE_Q13_MAX = 25.0  # [N^(1/3)]: Q up to 15.6 kN
 
 
 @njit(cache=True)
-def traction_table(TL):
-    """Tabulate (A, B, C, D) of Eq. (2) on a uniform ln(Wbar) grid, with the law's extrapolation
-    rule and scale (TL = traction.TractionLaw.to_array()). Returns a (TABLE_N, 4) array."""
-    tab = np.empty((TABLE_N, 4))
-    dln = (TABLE_LN_MAX - TABLE_LN_MIN) / (TABLE_N - 1)
-    for i in range(TABLE_N):
-        w = math.exp(TABLE_LN_MIN + i * dln)
-        if TL[11] == 0.0:  # clamp to the calibrated range
-            if w < TL[9]:
-                w = TL[9]
-            elif w > TL[10]:
-                w = TL[10]
-        lw = math.log(w)
-        tab[i, 0] = TL[12] * TL[0] * math.exp(TL[1] * lw)
-        tab[i, 1] = TL[12] * TL[2] * math.exp(TL[3] * lw)
-        tab[i, 2] = TL[4] * math.exp(TL[5] * lw)
-        tab[i, 3] = TL[12] * TL[6] * math.exp(TL[7] * lw)
+def traction_table(TL, wbar_inner, wbar_outer):
+    """Tabulate (A, B, C, D) of Eq. (2) for the inner (0) and outer (1) race contacts on a
+    uniform grid of Q^(1/3), with the law's extrapolation rule and scale
+    (TL = traction.TractionLaw.to_array(); wbar_* = E* R^2 of each contact [N]).
+    Returns a (2, TABLE_N, 4) array."""
+    tab = np.empty((2, TABLE_N, 4))
+    dq = TABLE_Q13_MAX / (TABLE_N - 1)
+    for c in range(2):
+        scale = wbar_inner if c == 0 else wbar_outer
+        for i in range(TABLE_N):
+            q = max(i, 0.5) * dq
+            w = q * q * q / scale
+            if TL[11] == 0.0:  # clamp to the calibrated range
+                if w < TL[9]:
+                    w = TL[9]
+                elif w > TL[10]:
+                    w = TL[10]
+            lw = math.log(w)
+            tab[c, i, 0] = TL[12] * TL[0] * math.exp(TL[1] * lw)
+            tab[c, i, 1] = TL[12] * TL[2] * math.exp(TL[3] * lw)
+            tab[c, i, 2] = TL[4] * math.exp(TL[5] * lw)
+            tab[c, i, 3] = TL[12] * TL[6] * math.exp(TL[7] * lw)
     return tab
 
 
 @njit(cache=True, fastmath=_FM)
-def _traction_coeffs(Q, wbar_scale, TAB):
-    """Eq. (2): A, B, C, D at load Q [N] for a contact with E* R^2 = wbar_scale [N]."""
-    u = (math.log(Q / wbar_scale) - TABLE_LN_MIN) * ((TABLE_N - 1) / (TABLE_LN_MAX - TABLE_LN_MIN))
-    if u <= 0.0:
-        i = 0
-        f = 0.0
-    elif u >= TABLE_N - 1:
+def _traction_coeffs(q13, c, TAB):
+    """Eq. (2): A, B, C, D of contact type c (0 inner, 1 outer) at q13 = Q^(1/3) [N^(1/3)]."""
+    u = q13 * ((TABLE_N - 1) / TABLE_Q13_MAX)
+    if u >= TABLE_N - 1:
         i = TABLE_N - 2
         f = 1.0
     else:
         i = int(u)
         f = u - i
     g = 1.0 - f
-    return (g * TAB[i, 0] + f * TAB[i + 1, 0], g * TAB[i, 1] + f * TAB[i + 1, 1],
-            g * TAB[i, 2] + f * TAB[i + 1, 2], g * TAB[i, 3] + f * TAB[i + 1, 3])
+    return (g * TAB[c, i, 0] + f * TAB[c, i + 1, 0], g * TAB[c, i, 1] + f * TAB[c, i + 1, 1],
+            g * TAB[c, i, 2] + f * TAB[c, i + 1, 2], g * TAB[c, i, 3] + f * TAB[c, i + 1, 3])
 
 
 @njit(cache=True, fastmath=_FM)
@@ -113,7 +117,7 @@ def _race_contact(
     # circumferential unit vector at the ball (rolling direction, minor axis xi)
     tx, ty, tz,
     # contact constants
-    K, Kc3, acoef, bcoef, Rd, Rx, wbar, zeta, mu_scale, rr_alpha, slip_reg, n_strips, GN, GW, TL,
+    K, Kc3, acoef, bcoef, Rd, Rx, ctype, zeta, mu_scale, rr_alpha, slip_reg, n_strips, GN, GW, TL,
     out,
 ):
     """One ball-race contact. Adds the force/moment on the ball to out[0:6] and on the race
@@ -167,7 +171,7 @@ def _race_contact(
     mbz = 0.0
     slip_sum = 0.0
     if Q > 0.0 and mu_scale > 0.0:
-        A, B, C, Dd = _traction_coeffs(Q, wbar, TL)
+        A, B, C, Dd = _traction_coeffs(q13, ctype, TL)
         # The slip at q = p + eta e - h n is affine in (eta, h):
         #   s(q) = s(p) + eta (w_b - W) x e - h (w_b - W) x n     (ball minus race)
         # so three vectors per contact give the slip at every strip.
@@ -256,7 +260,7 @@ def _race_contact(
             b = bcoef * q13
             FR = 0.1875 * rr_alpha * (b / Rx) * Q
             wrel = (wbx - Wx) * ex + (wby - Wy) * ey + (wbz - Wz) * ez
-            M = -FR * Rb * wrel / math.sqrt(wrel * wrel + 1.0)  # regularised sign, 1 rad/s
+            M = -FR * Rb * wrel / (abs(wrel) + 1.0)  # regularised sign, 1 rad/s
             mbx += M * ex
             mby += M * ey
             mbz += M * ez
@@ -430,7 +434,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
             gx, gy, gz, P[S.P_R_GI], Ox, Oy, Oz, vOx, vOy, vOz, Wix, Wiy, Wiz,
             etx, ety, etz,
-            P[S.P_K_I], P[S.P_KC3_I], P[S.P_ACOEF_I], P[S.P_BCOEF_I], P[S.P_RD_I], P[S.P_RX_I], P[S.P_WBAR_I],
+            P[S.P_K_I], P[S.P_KC3_I], P[S.P_ACOEF_I], P[S.P_BCOEF_I], P[S.P_RD_I], P[S.P_RX_I], 0,
             P[S.P_ZETA_RACE], P[S.P_MU_SCALE], P[S.P_RR_ALPHA], P[S.P_SLIP_REG], nst, GN, GW, TL, out)
         fbx += out[0]
         fby += out[1]
@@ -464,7 +468,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
             gxo, gr * cao, gr * sao, P[S.P_R_GO], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
             0.0, -sao, cao,
-            P[S.P_K_O], P[S.P_KC3_O], P[S.P_ACOEF_O], P[S.P_BCOEF_O], P[S.P_RD_O], P[S.P_RX_O], P[S.P_WBAR_O],
+            P[S.P_K_O], P[S.P_KC3_O], P[S.P_ACOEF_O], P[S.P_BCOEF_O], P[S.P_RD_O], P[S.P_RX_O], 1,
             P[S.P_ZETA_RACE], P[S.P_MU_SCALE], P[S.P_RR_ALPHA], P[S.P_SLIP_REG], nst, GN, GW, TL, out)
         fbx += out[0]
         fby += out[1]

@@ -59,7 +59,7 @@ class Model:
     BP: np.ndarray             #: per-ball radius, mass, inertia, pocket cos/sin (Z, 5)
     GN: np.ndarray             #: Gauss points along the major axis
     GW: np.ndarray             #: load share per Gauss point
-    TL: np.ndarray             #: Eq. (2) coefficient table (kernels.traction_table)
+    TL: np.ndarray             #: Eq. (2) coefficient tables of the race contacts (kernels.traction_table)
     law: TractionLaw
 
     @property
@@ -102,7 +102,6 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     if law is None:
         law = default_traction_law()
     law = law.replace(extrapolation=tr.extrapolation)
-    TL = traction_table(np.asarray(law.to_array(), dtype=np.float64))
     # Eq. (2) is dimensionless: each bearing contact uses its own E* R^2 with R = 1/Sum_rho,
     # the same definition as the tribometer's equivalent radius (traction module).
     # The law's Wbar interval is kept as calibrated.
@@ -146,6 +145,8 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     put("Rx_o", co.Rx)
     put("wbar_i", e_rb / ci.Sum_rho ** 2)
     put("wbar_o", e_rb / co.Sum_rho ** 2)
+    TL = traction_table(np.asarray(law.to_array(), dtype=np.float64), e_rb / ci.Sum_rho ** 2,
+                        e_rb / co.Sum_rho ** 2)
     put("zeta_race", mo.race_contact_damping_ratio)
     put("mu_scale", tr.scale)  # law.scale is inside the table
     put("rr_alpha", tr.rolling_resistance)
