@@ -9,8 +9,10 @@ workers already started and warmed (start-up is printed separately: it is paid o
 worker, not per point); each executor runs the study ``--repeats`` times and the best wall
 time counts, which filters out other processes sharing the cores. Also printed: the worker
 busy fraction (sum of point times / (workers x wall)), which shows the runner's own overhead
-even when other load on the machine makes the efficiency itself unmeasurable; and the load
-average, which says whether it did. The last line is the headline: the lower of the two 2-worker
+even when other load on the machine makes the efficiency itself unmeasurable; a
+load-independent estimate, busy_n / busy_1 x cpu_1 / cpu_n (cpu: summed thread CPU time of
+the points), i.e. the efficiency with the cores to ourselves; and the load average, which
+says whether other processes were competing. The last line is the headline: the lower of the two 2-worker
 efficiencies, against the 85 % target.
 
 How the same study runs on a many-node Dask cluster, and what limits it
@@ -67,8 +69,8 @@ def make_study(n_points: int, duration: float, model: str) -> Study:
                  variations=(Grid({"operating.axial_load": fa, "operating.radial_load": [0.0, 800.0]}),))
 
 
-def timed(study: Study, runner, root: Path, tag: str, repeats: int) -> tuple[float, float, float]:
-    """(start-up time [s], best study wall time over ``repeats`` [s], busy fraction of that run).
+def timed(study: Study, runner, root: Path, tag: str, repeats: int) -> tuple[float, float, float, float]:
+    """(start-up [s], best study wall time over ``repeats`` [s], its busy fraction, its point CPU time [s]).
 
     Start-up covers opening the executor and warming every worker (``runner.start``). The busy
     fraction is sum(point wall times) / (workers x study wall time): the share of worker time
@@ -87,9 +89,10 @@ def timed(study: Study, runner, root: Path, tag: str, repeats: int) -> tuple[flo
             if bad:
                 raise SystemExit(f"{tag}: points not done: {bad}; errors {res.failed}")
             busy = sum(e["elapsed"] for e in res.manifest["points"].values()) / (runner.workers * wall)
-            walls.append((wall, busy))
+            cpu = sum(res.store.read_point(p)["worker"]["cpu_time"] for p in res.statuses)
+            walls.append((wall, busy, cpu))
     best = min(walls)
-    return t_start, best[0], best[1]
+    return t_start, best[0], best[1], best[2]
 
 
 def main(argv=None) -> None:
@@ -107,10 +110,10 @@ def main(argv=None) -> None:
           f"load average before: {load:.2f}")
     root = Path(tempfile.mkdtemp(prefix="bench_studies_"))
     try:
-        s1, t1, b1 = timed(study, LocalPool(1, model=args.model), root, "local1", args.repeats)
+        s1, t1, b1, c1 = timed(study, LocalPool(1, model=args.model), root, "local1", args.repeats)
         print(f"local pool, 1 worker : start-up {s1:6.2f} s, study {t1:7.2f} s ({t1 / n:.2f} s/point), "
               f"busy {100 * b1:5.1f} %")
-        s2, t2, b2 = timed(study, LocalPool(2, model=args.model), root, "local2", args.repeats)
+        s2, t2, b2, c2 = timed(study, LocalPool(2, model=args.model), root, "local2", args.repeats)
         e2 = t1 / (2 * t2)
         print(f"local pool, 2 workers: start-up {s2:6.2f} s, study {t2:7.2f} s, efficiency {100 * e2:5.1f} %, "
               f"busy {100 * b2:5.1f} %")
@@ -120,7 +123,7 @@ def main(argv=None) -> None:
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                           silence_logs=40) as cluster:
             t_cluster = time.perf_counter() - t0
-            sd, td, bd = timed(study, DaskRunner(cluster.scheduler_address, model=args.model), root, "dask2",
+            sd, td, bd, cd = timed(study, DaskRunner(cluster.scheduler_address, model=args.model), root, "dask2",
                            args.repeats)
         ed = t1 / (2 * td)
         print(f"Dask LocalCluster, 2 workers x 1 thread: start-up {t_cluster + sd:6.2f} s (cluster "
@@ -129,11 +132,17 @@ def main(argv=None) -> None:
         print(f"(local 2-worker efficiency including worker start-up: {100 * incl:5.1f} %)")
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         print(f"load average after: {load:.2f} (other processes on these cores lower every figure)")
+        # What the efficiency would be with the cores to ourselves: the runner's busy fraction times
+        # the CPU-time ratio (parallel points needing more CPU than serial ones is a real loss).
+        est2 = b2 / b1 * c1 / c2
+        estd = bd / b1 * c1 / cd
+        print(f"load-independent estimate (busy_n / busy_1 x cpu_1 / cpu_n): local {100 * est2:.1f} %, "
+              f"Dask {100 * estd:.1f} %")
         head = min(e2, ed)
         verdict = "meets" if head >= 0.85 else "BELOW"
-        print(f"parallel efficiency on 2 workers: local {100 * e2:.1f} %, Dask {100 * ed:.1f} % "
-              f"(worker busy {100 * b2:.0f} % / {100 * bd:.0f} %, load average {load:.1f}); "
-              f"headline {100 * head:.1f} % ({verdict} the 85 % target)")
+        print(f"parallel efficiency on 2 workers: measured local {100 * e2:.1f} %, Dask {100 * ed:.1f} % "
+              f"(load average {load:.1f}); load-independent estimate local {100 * est2:.1f} %, "
+              f"Dask {100 * estd:.1f} %; headline (measured) {100 * head:.1f} % ({verdict} the 85 % target)")
     finally:
         shutil.rmtree(root, ignore_errors=True)
 

@@ -26,7 +26,9 @@ def test_bearing_study_points_match_direct_runs(tmp_path):
     assert np.diff(r.t).mean() == pytest.approx(5e-5, rel=1e-3)  # run.output_interval reached the engine
     # the worker's answer is the one the engine gives for those parameters here
     direct, direct_result = run_point(st.points()[1].params)
-    got = res.store.read_point("p00001")["summary"]
+    rec = res.store.read_point("p00001")
+    assert rec["worker"]["numba_threads"] == 1 and rec["worker"]["warm_calls"] == 1  # no oversubscription, one warm-up
+    got = rec["summary"]
     for k in ("sigma_v", "max_pocket_force", "max_land_force", "mean_cage_slip", "mean_friction_torque"):
         assert got[k] == pytest.approx(direct[k], rel=1e-9, abs=1e-12), k
     assert got["orbit_class"] == direct["orbit_class"]
