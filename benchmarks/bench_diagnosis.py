@@ -8,6 +8,20 @@ effect at two severities, ``--controls`` controls without an effect, and effects
 catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``; the
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
+
+Last full run (2026-12-14, engine of commit 220f5f5 + working tree; ``--controls 60
+--control-seed 5000``; 84 cases, 972 s; the verdict rules were last changed after a first
+run with controls 1024-1051, so these 60 controls are fresh):
+
+    locate 8/21, top-1 8/21 (every named answer was right), top-3 8/21,
+    parameter within 20 % 3/8, interval coverage 2/8, false discoveries 1/60 controls,
+    out-of-catalogue answered "unexplained" 2/2, held-out NRMSE gain in the located cells
+    median 0.80 (>= 30 % in 7/8), no held-out channel worse by > 5 % in 3/8.
+    Named: race_defect 2/2, raceway_waviness 2/2, land_damping 2/2, thermal_contraction 2/2;
+    answered "none": cage_imbalance, pocket_wear, gas_drag, traction_change,
+    ball_diameter_variation, gravity (2/2 each), misalignment 1/1 (one case skipped: the
+    truth run diverged). C2 (effect <= 0.5 x form error) failed in every effect case at
+    these severities, so no case met all of C1-C4.
 """
 from __future__ import annotations
 

@@ -154,7 +154,7 @@ def plot_heatmap(loc: Located, path, max_cells: int = 60, title: str = "located 
     score = np.nanmax(np.nan_to_num(loc.logp, nan=0.0), axis=0)
     order = np.argsort(-score)[:max_cells]
     data = np.nan_to_num(loc.logp[:, order], nan=0.0).T
-    fig, ax = plt.subplots(figsize=(2.0 + 0.9 * len(loc.labels), 2.0 + 0.18 * len(order)))
+    fig, ax = plt.subplots(figsize=(4.5 + 0.9 * len(loc.labels), 2.0 + 0.18 * len(order)))
     im = ax.imshow(np.minimum(data, 20.0), aspect="auto", cmap="magma_r", vmin=0, vmax=20)
     ax.set_yticks(range(len(order)))
     ax.set_yticklabels([cell_name(loc.cells[j]) for j in order], fontsize=6)
