@@ -1,6 +1,6 @@
 """Parallel efficiency of a parametric study: 1 and 2 local workers, and a 2-worker Dask cluster.
 
-Run: ``.venv/bin/python benchmarks/bench_studies.py [--points 12] [--duration 0.05] [--repeats 2]``
+Run: ``.venv/bin/python benchmarks/bench_studies.py [--points 24] [--duration 0.1] [--repeats 2]``
 
 The study is a grid of real bearing points (``simulate`` + ``summarize``, Fa 500-3000 N x
 Fr 0-800 N at 20,000 r/min; each point writes its Result and summary as in production).
@@ -82,23 +82,25 @@ def timed(study: Study, runner, root: Path, tag: str, repeats: int) -> tuple[flo
         t_start = time.perf_counter() - t0
         walls = []
         for k in range(repeats):
-            t0 = time.perf_counter()
+            t0, p0 = time.perf_counter(), time.process_time()
             res = run_study(study, root / f"{tag}-{k}", runner=runner, progress=False)
             wall = time.perf_counter() - t0
+            driver = time.process_time() - p0
             bad = {k: v for k, v in res.statuses.items() if v != "done"}
             if bad:
                 raise SystemExit(f"{tag}: points not done: {bad}; errors {res.failed}")
             busy = sum(e["elapsed"] for e in res.manifest["points"].values()) / (runner.workers * wall)
             cpu = sum(res.store.read_point(p)["worker"]["cpu_time"] for p in res.statuses)
-            walls.append((wall, busy, cpu))
+            walls.append((wall, busy, cpu, driver))
     best = min(walls)
+    print(f"  [{tag}: driver CPU {best[3]:.2f} s = {100 * best[3] / best[0]:.0f} % of one core while running]")
     return t_start, best[0], best[1], best[2]
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=12, help="study points (default 12)")
-    ap.add_argument("--duration", type=float, default=0.05, help="simulated time per point [s]")
+    ap.add_argument("--points", type=int, default=24, help="study points (default 24)")
+    ap.add_argument("--duration", type=float, default=0.1, help="simulated time per point [s] (default 0.1)")
     ap.add_argument("--model", default="bearing", help="point model (bearing or surrogate)")
     ap.add_argument("--repeats", type=int, default=2,
                     help="runs per executor; the best wall time counts (default 2: filters other load)")
