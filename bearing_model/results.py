@@ -266,10 +266,12 @@ class Result:
             "series_order": list(self.series),
         }
 
-    def save(self, path: str | Path) -> Path:
+    def save(self, path: str | Path, compress: bool = False) -> Path:
         """Write the result to ``<path>.npz`` (suffix added unless present); return the path.
 
-        Arrays are stored losslessly (``numpy.savez_compressed``); units, descriptions,
+        Arrays are stored losslessly (``numpy.savez``, or ``numpy.savez_compressed`` with
+        ``compress``: float time series shrink only ~10-30 % for several times the CPU, which
+        a study driver sharing the cores with its workers cannot spare); units, descriptions,
         params, status and meta as a JSON string under the key ``__meta__``.
         Raises ValueError when params or meta are not JSON-serialisable.
         """
@@ -279,7 +281,7 @@ class Result:
         for name, arr in self.series.items():
             arrays[_SERIES_PREFIX + name] = arr
         p.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(p, **arrays)
+        (np.savez_compressed if compress else np.savez)(p, **arrays)
         return p
 
     @classmethod
