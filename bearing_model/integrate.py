@@ -50,6 +50,40 @@ _E7 = -1.0 / 40.0
 
 
 @njit(cache=True)
+def _write_outputs(t, h, y0, f0, y1, f1, t_next_out, dt_out, n_out, Y_out, D_out, T_out,
+                   P, BP, GN, GW, TL, yo, ftmp, dtmp):
+    """Write the outputs due in (t, t + h] (h = 0: those due at t) by cubic Hermite
+    interpolation between (y0, f0) and (y1, f1), each with its diagnostics.
+    Returns (t_next_out, n_out, right-hand-side evaluations spent)."""
+    n = y0.shape[0]
+    n_max_out = Y_out.shape[0]
+    t1 = t + h
+    spent = 0
+    while n_out < n_max_out and t_next_out <= t1 + 1e-15:
+        if h > 0.0:
+            th = (t_next_out - t) / h
+            h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
+            h10 = th * (1.0 - th) * (1.0 - th)
+            h01 = th * th * (3.0 - 2.0 * th)
+            h11 = th * th * (th - 1.0)
+            for i in range(n):
+                yo[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+            tk = t_next_out
+        else:
+            for i in range(n):
+                yo[i] = y0[i]
+            tk = t
+        Y_out[n_out, :] = yo
+        rhs(tk, yo, P, BP, GN, GW, TL, ftmp, dtmp, True)
+        spent += 1
+        D_out[n_out, :] = dtmp
+        T_out[n_out] = tk
+        n_out += 1
+        t_next_out += dt_out
+    return t_next_out, n_out, spent
+
+
+@njit(cache=True)
 def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
               t_next_out, dt_out, Y_out, D_out, T_out, max_steps):
     """Integrate from ``t0`` to ``t_end``; write outputs at ``t_next_out + k dt_out``.
@@ -74,22 +108,17 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
     y5 = np.empty(n)
     dtmp = np.empty(nd)
     yo = np.empty(n)
+    ftmp = np.empty(n)
     rhs(t, y, P, BP, GN, GW, TL, k1, dtmp, False)
     n_rhs = 1
-    n_out = 0
-    n_max_out = Y_out.shape[0]
     status = 0
     steps = 0
     rejected = 0
     err_old = 1e-4
     # outputs at t0 itself
-    while n_out < n_max_out and t_next_out <= t + 1e-15:
-        Y_out[n_out, :] = y
-        rhs(t, y, P, BP, GN, GW, TL, yo, dtmp, True)
-        D_out[n_out, :] = dtmp
-        T_out[n_out] = t
-        n_out += 1
-        t_next_out += dt_out
+    t_next_out, n_out, spent = _write_outputs(t, 0.0, y, k1, y, k1, t_next_out, dt_out, 0, Y_out, D_out, T_out,
+                                              P, BP, GN, GW, TL, yo, ftmp, dtmp)
+    n_rhs += spent
     while t < t_end - 1e-15:
         if steps >= max_steps:
             status = 4
@@ -144,23 +173,10 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
                 status = 2
                 break
             # dense output on [t, t + h] (cubic Hermite with k1, k7)
-            t1 = t + h
-            while n_out < n_max_out and t_next_out <= t1 + 1e-15:
-                th = (t_next_out - t) / h
-                h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
-                h10 = th * (1.0 - th) * (1.0 - th)
-                h01 = th * th * (3.0 - 2.0 * th)
-                h11 = th * th * (th - 1.0)
-                for i in range(n):
-                    yo[i] = h00 * y[i] + h10 * h * k1[i] + h01 * y5[i] + h11 * h * k7[i]
-                Y_out[n_out, :] = yo
-                rhs(t_next_out, yo, P, BP, GN, GW, TL, yt, dtmp, True)
-                n_rhs += 1
-                D_out[n_out, :] = dtmp
-                T_out[n_out] = t_next_out
-                n_out += 1
-                t_next_out += dt_out
-            t = t1
+            t_next_out, n_out, spent = _write_outputs(t, h, y, k1, y5, k7, t_next_out, dt_out, n_out, Y_out,
+                                                      D_out, T_out, P, BP, GN, GW, TL, yo, ftmp, dtmp)
+            n_rhs += spent
+            t = t + h
             for i in range(n):
                 y[i] = y5[i]
                 k1[i] = k7[i]
@@ -211,19 +227,13 @@ def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
     ftmp = np.empty(n)
     rhs(t, y, P, BP, GN, GW, TL, f0, dtmp, False)
     n_rhs = 1
-    n_out = 0
-    n_max_out = Y_out.shape[0]
     status = 0
     steps = 0
     rejected = 0
     err_old = 1e-4
-    while n_out < n_max_out and t_next_out <= t + 1e-15:
-        Y_out[n_out, :] = y
-        rhs(t, y, P, BP, GN, GW, TL, ftmp, dtmp, True)
-        D_out[n_out, :] = dtmp
-        T_out[n_out] = t
-        n_out += 1
-        t_next_out += dt_out
+    t_next_out, n_out, spent = _write_outputs(t, 0.0, y, f0, y, f0, t_next_out, dt_out, 0, Y_out, D_out, T_out,
+                                              P, BP, GN, GW, TL, yo, ftmp, dtmp)
+    n_rhs += spent
     while t < t_end - 1e-15:
         if steps >= max_steps:
             status = 4
@@ -276,23 +286,10 @@ def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
                 break
             rhs(t + h, y1, P, BP, GN, GW, TL, f1, dtmp, False)
             n_rhs += 1
-            t1 = t + h
-            while n_out < n_max_out and t_next_out <= t1 + 1e-15:
-                th = (t_next_out - t) / h
-                h00 = (1.0 + 2.0 * th) * (1.0 - th) * (1.0 - th)
-                h10 = th * (1.0 - th) * (1.0 - th)
-                h01 = th * th * (3.0 - 2.0 * th)
-                h11 = th * th * (th - 1.0)
-                for i in range(n):
-                    yo[i] = h00 * y[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
-                Y_out[n_out, :] = yo
-                rhs(t_next_out, yo, P, BP, GN, GW, TL, ftmp, dtmp, True)
-                n_rhs += 1
-                D_out[n_out, :] = dtmp
-                T_out[n_out] = t_next_out
-                n_out += 1
-                t_next_out += dt_out
-            t = t1
+            t_next_out, n_out, spent = _write_outputs(t, h, y, f0, y1, f1, t_next_out, dt_out, n_out, Y_out,
+                                                      D_out, T_out, P, BP, GN, GW, TL, yo, ftmp, dtmp)
+            n_rhs += spent
+            t = t + h
             for i in range(n):
                 y[i] = y1[i]
                 f0[i] = f1[i]
