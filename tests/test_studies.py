@@ -427,3 +427,25 @@ def test_study_command_exit_codes_and_figures(tmp_path, capsys):
     bad.write_text('[study]\nname = "b"\n[[vary]]\nkind = "grid"\n"operating.axial_load" = [-1.0]\n')
     assert main([str(bad), str(tmp_path / "b"), "--no-progress"]) == 2
     assert "point p00000 (operating.axial_load=-1.0)" in capsys.readouterr().err
+
+
+def test_a_worker_crash_fails_only_the_crashing_point(tmp_path, monkeypatch):
+    """A point that kills its worker process (os._exit, as a segfault would) breaks the whole
+    process pool; the runner must not blame the other queued points: it reruns them one at a
+    time on a fresh pool, records only the crasher as failed, and finishes the rest."""
+    from bearing_model.studies import Grid, Study, run_study
+
+    repo = Path(__file__).resolve().parents[1]
+    monkeypatch.syspath_prepend(str(repo))
+    monkeypatch.setenv("PYTHONPATH", str(repo) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    st = Study("crashy", model="tests.support.crashy:point", outputs=("y",),
+               variations=(Grid({"x": [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]}),))
+    res = run_study(st, tmp_path / "s", workers=2, progress=False)
+    rows = {float(r["x"]): r for r in res.rows()}
+    assert rows[2.0]["status"] == "failed"
+    for x in (0.0, 1.0, 3.0, 4.0, 5.0):
+        assert rows[x]["status"] == "done", rows[x]
+        assert float(rows[x]["y"]) == pytest.approx(10.0 * x)
+    man = json.loads((tmp_path / "s" / "manifest.json").read_text())
+    failed = [p for p in man["points"].values() if p["status"] == "failed"]
+    assert len(failed) == 1 and "died" in failed[0]["error"]

@@ -99,6 +99,13 @@ class LocalPool:
             self._env.__exit__(None, None, None)
             self._env = None
 
+    def restart(self) -> None:
+        """Replace a pool whose worker died (BrokenProcessPool) by a fresh one."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context(self.start_method),
+                                            initializer=_worker.initialize, initargs=(self.model,))
+
     def start(self) -> float:
         """Start every worker and wait until each has warmed; return the time taken [s]."""
         t0 = time.perf_counter()
@@ -173,6 +180,9 @@ class DaskRunner:
         """Total worker threads on the cluster now."""
         info = self.client.scheduler_info()
         return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+
+    def restart(self) -> None:
+        """Nothing to do: the Dask scheduler replaces lost workers itself."""
 
     def start(self) -> float:
         """Wait until the plugin has warmed every current worker; return the time taken [s]."""
@@ -414,14 +424,10 @@ def run_study(study: "Study | str | Path | Mapping", out_dir: str | Path, schedu
                                  attempts=man["points"][pt.id].get("attempts", 0) + 1)
             store.write_manifest(force=True)
             n_failed = 0
-            for fut in runner.as_completed(list(futures)):
-                pid = futures.pop(fut)
+
+            def record(pid: str, rec: dict) -> None:
+                nonlocal n_failed
                 entry = man["points"][pid]
-                try:
-                    rec = fut.result()
-                except Exception as e:  # noqa: BLE001 - a lost worker, a cancelled task
-                    rec = {"status": "failed", "error": f"{type(e).__name__}: {e} (the worker running this point "
-                           "was lost)", "traceback": None, "elapsed": None, "worker": None}
                 if rec["status"] == "done":
                     summary = rec["summary"]
                     try:
@@ -444,6 +450,40 @@ def run_study(study: "Study | str | Path | Mapping", out_dir: str | Path, schedu
                 bar.update(1)
                 if n_failed:
                     bar.set_postfix(failed=n_failed, refresh=False)
+
+            def lost(e: BaseException) -> dict:
+                return {"status": "failed", "error": f"{type(e).__name__}: {e} (the worker running this point "
+                        "was lost)", "traceback": None, "elapsed": None, "worker": None}
+
+            crashed: list[str] = []
+            for fut in runner.as_completed(list(futures)):
+                pid = futures.pop(fut)
+                try:
+                    rec = fut.result()
+                except cf.BrokenExecutor:
+                    # A worker process died (not a Python exception: a crash, os._exit, the OOM
+                    # killer). Every point still queued on the pool fails with it, so none is
+                    # blamed here: they are run again below, one at a time, on a fresh pool.
+                    crashed.append(pid)
+                    continue
+                except Exception as e:  # noqa: BLE001 - a lost worker, a cancelled task
+                    rec = lost(e)
+                record(pid, rec)
+            if crashed:
+                run_log["worker_crashes_isolated"] = len(crashed)
+                for pid in crashed:
+                    runner.restart()
+                    fut = runner.submit(model_name, pid, next(pt.params for pt in todo if pt.id == pid))
+                    futures[fut] = pid
+                    try:
+                        rec = fut.result()
+                    except cf.BrokenExecutor as e:
+                        rec = {"status": "failed", "error": f"the worker process died while running this point "
+                               f"alone ({type(e).__name__}: {e})", "traceback": None, "elapsed": None, "worker": None}
+                    except Exception as e:  # noqa: BLE001
+                        rec = lost(e)
+                    futures.pop(fut, None)
+                    record(pid, rec)
         except BaseException:
             # Stopped (Ctrl-C, a driver error): what is unfinished stays pending for a resume.
             for fut, pid in futures.items():

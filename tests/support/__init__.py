@@ -1,0 +1,1 @@
+"""Point models used by the study-runner tests (importable by spawned workers)."""
