@@ -285,6 +285,16 @@ def _race_contact(
     return Q, delta, diss, pe, slip_sum
 
 
+@njit(cache=True, inline="always")
+def _coulomb(N, mu, rx, ry, rz, vreg):
+    """Regularised Coulomb friction for a tangential slip (rx, ry, rz) [m/s] under normal load N [N]:
+    force = k (rx, ry, rz) with k = -mu N / sqrt(|r|^2 + vreg^2). Returns (k, friction magnitude [N],
+    dissipated power [W])."""
+    r2 = rx * rx + ry * ry + rz * rz
+    k = -mu * N / math.sqrt(r2 + vreg * vreg)
+    return k, -k * math.sqrt(r2), -k * r2
+
+
 @njit(cache=True)
 def _outer_groove_offset(ca, sa, R_co, P):
     """Outer groove-centre perturbation (dr, dx) [m] at ball azimuth (cos, sin)."""
@@ -539,14 +549,11 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             rx -= ddot * nx
             ry -= ddot * ny
             rz -= ddot * nz
-            vr = math.sqrt(rx * rx + ry * ry + rz * rz)
-            vreg = P[S.P_V_REG_POCKET]
-            f = -P[S.P_MU_POCKET] * Qp / math.sqrt(vr * vr + vreg * vreg)
-            Fpf = -f * vr
+            f, Fpf, pf = _coulomb(Qp, P[S.P_MU_POCKET], rx, ry, rz, P[S.P_V_REG_POCKET])
             fx = -Qp * nx + f * rx
             fy = -Qp * ny + f * ry
             fz = -Qp * nz + f * rz
-            diss -= f * (rx * rx + ry * ry + rz * rz)
+            diss += pf
             fbx += fx
             fby += fy
             fbz += fz
@@ -636,14 +643,11 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
         rn = ry * ny + rz * nz
         ry -= rn * ny
         rz -= rn * nz
-        vr = math.sqrt(rx * rx + ry * ry + rz * rz)
-        vreg = P[S.P_V_REG_POCKET]
-        f = -P[S.P_MU_LAND] * Fl / math.sqrt(vr * vr + vreg * vreg)
-        Flf = -f * vr
+        f, Flf, pf = _coulomb(Fl, P[S.P_MU_LAND], rx, ry, rz, P[S.P_V_REG_POCKET])
         fx = f * rx
         fy = -Fl * ny + f * ry
         fz = -Fl * nz + f * rz
-        diss -= f * (rx * rx + ry * ry + rz * rz)
+        diss += pf
         cF0 += fx
         cF1 += fy
         cF2 += fz
