@@ -331,28 +331,27 @@ def _write_summary(out: Path, summary: dict) -> Path:
     return p
 
 
-def _positive_float(name: str):
+def _float_arg(name: str, strict: bool):
+    """argparse type: a finite number > 0 (``strict``) or >= 0, errors naming the flag."""
+    bound = "> 0" if strict else ">= 0"
+
     def conv(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r}; allowed: a finite number > 0")
+        if not math.isfinite(v) or v < 0 or (strict and v == 0):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}; allowed: a finite number {bound}")
         return v
     return conv
+
+
+def _positive_float(name: str):
+    return _float_arg(name, strict=True)
 
 
 def _nonneg_float(name: str):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(v) or v < 0:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r}; allowed: a finite number >= 0")
-        return v
-    return conv
+    return _float_arg(name, strict=False)
 
 
 def _workers(text: str) -> int:

@@ -505,8 +505,6 @@ class Simulator:
             self._hist_D.append(Dg.copy())
             self._hist_W.append(np.full(T.size, self.P[S.P["omega_i"]]))
 
-    _equilibrium_ring_position = equilibrium_ring_position  # former private name
-
     # -- outputs -------------------------------------------------------------------------
     def _diag_now(self):
         m = self.model
