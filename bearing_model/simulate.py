@@ -516,6 +516,42 @@ class Simulator:
         return np.array([d[S.D["ring_Fx"]], d[S.D["ring_Fy"]], d[S.D["ring_Fz"]], d[S.D["ring_My"]],
                          d[S.D["ring_Mz"]]])
 
+    def contact_stiffness(self, step: float = 1e-8) -> np.ndarray:
+        """Stiffness of the dynamic model about the current state, 5 x 5
+        -d(reaction)/d(ring position) [N/m, N/rad, N m/m, N m/rad] with the balls and the cage
+        held where they are (central differences of the kernel's ring force, ring velocities
+        unchanged; no time step). This is what the shaft feels over times shorter than the
+        ball-contact resonance (~50 kHz here): the inner contacts alone, roughly twice the
+        quasi-static :meth:`stiffness`, in which the outer contacts act in series. A
+        co-simulation master uses it to stabilise the rotor-bearing loop. ``step`` [m] (tilts
+        ``10 step`` rad). Cost: ten kernel evaluations."""
+        if self.y is None:
+            raise ValueError("contact_stiffness: the simulator is not initialized (call initialize())")
+        m, r0 = self.model, S.ring0(self.z)
+        names = ("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")
+        P = m.P.copy()
+        P[S.P["t_ref"]] = self.t
+        base = self.y[r0:r0 + 5].copy()
+        if self.mode == "displacement":  # the kernel reads the imposed position from P at t_ref
+            base = np.array([m.P[S.P[n]] for n in names]) + np.array(
+                [m.P[S.P[n]] for n in ("imp_vx", "imp_vy", "imp_vz", "imp_wy", "imp_wz")]) * (self.t - m.P[S.P["t_ref"]])
+        steps = np.array([step, step, step, step * 10, step * 10])
+        keys = [S.D[n] for n in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")]
+        K = np.zeros((5, 5))
+        for k in range(5):
+            f = []
+            for sgn in (1.0, -1.0):
+                pos = base.copy()
+                pos[k] += sgn * steps[k]
+                y = self.y.copy()
+                y[r0:r0 + 5] = pos
+                for kk, name in enumerate(names):
+                    P[S.P[name]] = pos[kk]
+                d, _ = diagnostics(self.t, y, P, m.BP, m.GN, m.GW, m.TL, self._nd)
+                f.append(d[keys])
+            K[:, k] = -(f[0] - f[1]) / (2.0 * steps[k])
+        return K
+
     def stiffness(self, step: float = 1e-6) -> np.ndarray:
         """Quasi-static stiffness -d(reaction)/d(ring position), 5 x 5 [N/m, N/rad, N m/m, N m/rad],
         by central differences of the static equilibrium (balls re-equilibrated) about the

@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from test_harness.built import built  # noqa: E402
 from test_harness.cosim import FmuBearing, LibraryBearing, run  # noqa: E402
 from test_harness.fmi_host import Model  # noqa: E402
+from test_harness.rotor import Rotor  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -32,14 +33,19 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--coupling", choices=("plain", "stiffness"), default="plain",
                     help="coupling of the timing runs (plain is unstable above 50 us steps)")
+    ap.add_argument("--side-load", type=float, default=0.0,
+                    help="steady radial side load on the rotor [N] (1600: each bearing ~Fa 2000 N, Fr 807 N)")
     a = ap.parse_args(argv)
+    rotor = Rotor(side_load=a.side_load)
+    print(f"rotor: {rotor.mass} kg, unbalance {rotor.unbalance:g} kg m, side load {rotor.side_load:g} N, "
+          f"per bearing Fa {rotor.preload:g} N, Fr {0.5 * rotor.static_radial_load():.1f} N")
     model = Model.load(built("bearing"))
     for backend in (FmuBearing, LibraryBearing):  # warm-up (JIT cache load)
-        run(model, step=a.step, duration=10 * a.step, coupling="plain", backend=backend)
+        run(model, rotor, step=a.step, duration=10 * a.step, coupling="plain", backend=backend)
     walls = {k: math.inf for k in ("fmu", "library", "fmu_steps", "library_steps")}
     for _ in range(a.repeat):  # interleaved, min of the repeats: robust to load from other processes
         for name, backend in (("fmu", FmuBearing), ("library", LibraryBearing)):
-            r = run(model, step=a.step, duration=a.duration, coupling=a.coupling, backend=backend,
+            r = run(model, rotor, step=a.step, duration=a.duration, coupling=a.coupling, backend=backend,
                     use_exported_stiffness=False)
             walls[name] = min(walls[name], r.wall)
             walls[name + "_steps"] = min(walls[name + "_steps"], r.wall_steps)
@@ -52,13 +58,13 @@ def main(argv=None) -> int:
     print(f"  FMI overhead per bearing step: "
           f"{(walls['fmu_steps'] - walls['library_steps']) / (2 * n) * 1e6:.0f} us")
 
-    fine = run(model, step=1e-5, duration=5e-3, coupling="plain")
+    fine = run(model, rotor, step=1e-5, duration=5e-3, coupling="plain")
     amp = float(np.max(np.abs(fine.q[:, 1:])))
     print(f"largest stable communication step (5 ms runs; fine-step orbit amplitude {amp:.3g} m):")
     for coupling in ("plain", "stiffness"):
         stable = []
         for h in (2e-5, 5e-5, 1e-4, 2e-4, 4e-4, 8e-4, 1.6e-3):
-            r = run(model, step=h, duration=5e-3, coupling=coupling, use_exported_stiffness=False)
+            r = run(model, rotor, step=h, duration=5e-3, coupling=coupling, use_exported_stiffness=False)
             ok = r.ok and float(np.max(np.abs(r.q[:, 1:]))) < 2.0 * amp
             err = math.nan
             if r.ok:

@@ -16,10 +16,14 @@ adapter maps the variable table (:data:`variables.BEARING_VARIABLES`) to a
   linear over the step in mode 0), ``Simulator.advance(t + h)``; the engine sub-steps with
   its own error control under ``solver.max_step``, so any communication step works.
 * Outputs are computed from the engine when a master first reads them after a step
-  (reactions, instantaneous cage outputs, window metrics, stiffness: each group at most once
-  per communication point), so a master pays only for what it reads. The stiffness is opt-in
-  (``stiffness.enabled``, else NaN): importers that record every output at every step
-  (fmpy's simulate_fmu does) would otherwise pay ~1 s per communication point.
+  (reactions, instantaneous cage outputs, window metrics, stiffnesses: each group at most
+  once per communication point), so a master pays only for what it reads. ``stiffness.*``
+  is the contact stiffness about the current state with the balls held
+  (``Simulator.contact_stiffness``, ten kernel evaluations, ~0.2 ms): what the shaft feels
+  within a communication step, the one a master couples with. ``static_stiffness.*``
+  (balls re-equilibrated, ``Simulator.stiffness``, roughly half as stiff) is opt-in
+  (``static_stiffness.enabled``, else NaN): importers that record every output at every
+  step (fmpy's simulate_fmu does) would otherwise pay ~0.7 s per communication point.
 * State: the engine's ``get_state`` array plus the variable values; restoring into an
   instance whose fixed parameters differ rebuilds its Simulator from the state's parameters.
 
@@ -40,6 +44,7 @@ _SPEC_GROUPS = ("geometry.", "materials.", "cage.", "traction.", "environment.")
 _REACTIONS = ("reaction.Fx", "reaction.Fy", "reaction.Fz", "reaction.My", "reaction.Mz")
 _STIFFNESS = {"stiffness.axial": (0, 0), "stiffness.radial_y": (1, 1), "stiffness.radial_z": (2, 2),
               "stiffness.radial_yz": (1, 2), "stiffness.tilt_y": (3, 3), "stiffness.tilt_z": (4, 4)}
+_STATIC_STIFFNESS = {"static_" + k: ij for k, ij in _STIFFNESS.items()}
 _WINDOW = {"stability.sigma_v": "sigma_v", "stability.orbit_class": "orbit_class_code",
            "stability.max_pocket_force": "max_pocket_force", "stability.max_land_force": "max_land_force"}
 _INSTANT = {"cage.speed": "cage_speed", "cage.slip": "cage_slip", "cage.y": "cage_y", "cage.z": "cage_z",
@@ -60,7 +65,8 @@ class Bearing7204AC(plumbing.TableSlave):
         self.sim = None
         self.ring_ref = np.zeros(5)  # mode 0: equilibrium ring position the inputs are relative to
         self.t0 = 0.0  # FMU time of the engine's t = 0 [s]
-        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "window": True}
+        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "static_stiffness": True,
+                       "window": True}
         self._sig = None  # fixed-parameter signature the Simulator was built for
         self._pushed_speed = None
 
@@ -151,9 +157,10 @@ class Bearing7204AC(plumbing.TableSlave):
 
     def _refresh(self) -> None:
         """After a step or a restore: every output is recomputed from the engine when first read."""
-        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "window": True}
-        if not self.values["stiffness.enabled"]:
-            for name in _STIFFNESS:
+        self._dirty = {"reactions": True, "instant": True, "stiffness": True, "static_stiffness": True,
+                       "window": True}
+        if not self.values["static_stiffness.enabled"]:
+            for name in _STATIC_STIFFNESS:
                 self.values[name] = math.nan
 
     def _ensure(self, names) -> None:
@@ -175,11 +182,16 @@ class Bearing7204AC(plumbing.TableSlave):
             for name, key in _WINDOW.items():
                 v[name] = int(w[key]) if name == "stability.orbit_class" else float(w[key])
             d["window"] = False
-        if d["stiffness"] and v["stiffness.enabled"] and any(n in _STIFFNESS for n in names):
-            K = sim.stiffness()
+        if d["stiffness"] and any(n in _STIFFNESS for n in names):
+            K = sim.contact_stiffness()
             for name, (i, j) in _STIFFNESS.items():
                 v[name] = float(K[i, j])
             d["stiffness"] = False
+        if d["static_stiffness"] and v["static_stiffness.enabled"] and any(n in _STATIC_STIFFNESS for n in names):
+            K = sim.stiffness()
+            for name, (i, j) in _STATIC_STIFFNESS.items():
+                v[name] = float(K[i, j])
+            d["static_stiffness"] = False
 
     def _names(self, vrs) -> list[str]:
         out = []

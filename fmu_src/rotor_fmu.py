@@ -29,7 +29,7 @@ class RigidRotorPair(plumbing.TableSlave):
     def _initialize_model(self) -> None:
         v = self.values
         self.rotor = Rotor(mass=v["rotor.mass"], unbalance=v["rotor.unbalance"], gravity=v["rotor.gravity"],
-                           speed=v["rotor.speed"], damping=v["rotor.damping"])
+                           speed=v["rotor.speed"], damping=v["rotor.damping"], side_load=v["rotor.side_load"])
         self.state = np.zeros(6)
         self._outputs()
 
@@ -86,4 +86,4 @@ class RigidRotorPair(plumbing.TableSlave):
     def _initialize_model_from_values(self) -> None:
         v = self.values
         self.rotor = Rotor(mass=v["rotor.mass"], unbalance=v["rotor.unbalance"], gravity=v["rotor.gravity"],
-                           speed=v["rotor.speed"], damping=v["rotor.damping"])
+                           speed=v["rotor.speed"], damping=v["rotor.damping"], side_load=v["rotor.side_load"])

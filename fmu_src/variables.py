@@ -169,8 +169,9 @@ BEARING_VARIABLES: tuple[Var, ...] = (
        "1 load-driven (applied loads, standalone)", 0, 1, type_="Integer"),
     _p("solver.max_step", "s", 2.0e-5, "Upper bound of the internal integration step (the engine's error "
        "control may take smaller ones)", 1e-9, 1e-3, "ms"),
-    _p("stiffness.enabled", "", False, "Compute the stiffness.* outputs (about 10 static solves, ~1 s, per "
-       "communication point at which a master reads them); when false they are NaN", type_="Boolean"),
+    _p("static_stiffness.enabled", "", False, "Compute the static_stiffness.* outputs (balls re-equilibrated: "
+       "about 10 static solves, ~0.7 s, per communication point at which a master reads them); when false they "
+       "are NaN", type_="Boolean"),
     _p("stability.window", "s", 0.02, "Length of the trailing window of the running stability measures "
        "(sampled every 20 us)", 1e-3, 10.0, "ms"),
     # -- inputs ---------------------------------------------------------------------------
@@ -200,12 +201,30 @@ BEARING_VARIABLES: tuple[Var, ...] = (
     _o("reaction.Fz", "N", "Bearing force on the inner ring, radial z"),
     _o("reaction.My", "N.m", "Bearing moment on the inner ring about y"),
     _o("reaction.Mz", "N.m", "Bearing moment on the inner ring about z"),
-    _o("stiffness.axial", "N/m", "Linearised axial stiffness -dFx/dx about the current state (NaN unless stiffness.enabled)", "N/um"),
-    _o("stiffness.radial_y", "N/m", "Linearised radial stiffness -dFy/dy about the current state (NaN unless stiffness.enabled)", "N/um"),
-    _o("stiffness.radial_z", "N/m", "Linearised radial stiffness -dFz/dz about the current state (NaN unless stiffness.enabled)", "N/um"),
-    _o("stiffness.radial_yz", "N/m", "Linearised cross stiffness -dFy/dz about the current state (NaN unless stiffness.enabled)", "N/um"),
-    _o("stiffness.tilt_y", "N.m/rad", "Linearised tilt stiffness -dMy/dtheta_y about the current state (NaN unless stiffness.enabled)"),
-    _o("stiffness.tilt_z", "N.m/rad", "Linearised tilt stiffness -dMz/dtheta_z about the current state (NaN unless stiffness.enabled)"),
+    _o("stiffness.axial", "N/m", "Contact axial stiffness -dFx/dx about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)", "N/um"),
+    _o("stiffness.radial_y", "N/m", "Contact radial stiffness -dFy/dy about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)", "N/um"),
+    _o("stiffness.radial_z", "N/m", "Contact radial stiffness -dFz/dz about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)", "N/um"),
+    _o("stiffness.radial_yz", "N/m", "Contact cross stiffness -dFy/dz about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)", "N/um"),
+    _o("stiffness.tilt_y", "N.m/rad", "Contact tilt stiffness -dMy/dtheta_y about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)"),
+    _o("stiffness.tilt_z", "N.m/rad", "Contact tilt stiffness -dMz/dtheta_z about the current state, balls and cage held "
+       "(what the shaft feels within a communication step; for co-simulation coupling)"),
+    _o("static_stiffness.axial", "N/m", "Quasi-static axial stiffness -dFx/dx, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)", "N/um"),
+    _o("static_stiffness.radial_y", "N/m", "Quasi-static radial stiffness -dFy/dy, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)", "N/um"),
+    _o("static_stiffness.radial_z", "N/m", "Quasi-static radial stiffness -dFz/dz, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)", "N/um"),
+    _o("static_stiffness.radial_yz", "N/m", "Quasi-static cross stiffness -dFy/dz, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)", "N/um"),
+    _o("static_stiffness.tilt_y", "N.m/rad", "Quasi-static tilt stiffness -dMy/dtheta_y, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)"),
+    _o("static_stiffness.tilt_z", "N.m/rad", "Quasi-static tilt stiffness -dMz/dtheta_z, balls re-equilibrated (for "
+       "critical-speed and static analyses; NaN unless static_stiffness.enabled)"),
     _o("cage.speed", "rad/s", "Cage angular speed about the bearing axis", "rpm"),
     _o("cage.slip", "1", "Cage slip ratio: 1 - cage speed / epicyclic (no-slip) cage speed"),
     _o("cage.y", "m", "Cage mass-centre position along y, relative to the bearing axis", "mm"),
@@ -243,6 +262,8 @@ def _rotor_rows() -> tuple[Var, ...]:
         _p("rotor.unbalance", "kg.m", 2.0e-6, "Static unbalance m_u e of the disc", 0.0, 1.0),
         _p("rotor.gravity", "m/s2", 9.81, "Gravitational acceleration along +y (y points down)", 0.0, 100.0),
         _p("rotor.damping", "N.s/m", 0.0, "External viscous damping of the rotor centre", 0.0, 1e7),
+        _p("rotor.side_load", "N", 0.0, "Steady radial force on the disc along +y (belt pull, gear mesh); "
+           "set each bearing's load.radial to half of weight plus side load", 0.0, 1e5),
         _p("rotor.speed", "rad/s", 2094.3951023931954, "Shaft speed (drives the unbalance force)", 0.0,
            6283.185307179586, "rpm"),
         _p("solver.max_step", "s", 2.0e-6, "Upper bound of the RK4 sub-step", 1e-9, 1e-3, "ms"),

@@ -14,11 +14,13 @@ Fixed communication step H. Per macro step [t_k, t_k + H]:
      rotor alone): the imposed path and the rotor's then nearly coincide, which keeps the
      loop stable at communication steps where the explicit coupling diverges.
 
-K is the FMU's exported ``stiffness.*`` (``stiffness.enabled``) when it is finite and non-zero;
-otherwise the master measures it once at the start through the FMU itself: get the FMU state,
-impose a displacement, step 0.1 us, read the reaction, restore the state (a central
-difference per axis; the contact stiffness with the balls where they are, which is what the
-rotor feels over a communication step).
+K is the FMU's exported ``stiffness.*`` (the contact stiffness about the current state, balls
+held) when it is finite and non-zero; otherwise (``use_exported_stiffness=False``, or an FMU
+without it) the master measures it once at the start through the FMU itself: get the FMU
+state, impose a displacement, step 0.1 us, read the reaction, restore the state (a central
+difference per axis: the same stiffness by a second method). The quasi-static stiffness
+(``static_stiffness.*``, balls re-equilibrated, about half) is too soft for this: the loop
+diverges with it at 100 us steps.
 """
 from __future__ import annotations
 
@@ -53,6 +55,7 @@ class CoSimResult:
     wall: float = 0.0  # whole run, initialization included [s]
     stiffness: np.ndarray | None = None
     wall_steps: float = 0.0  # the stepping loop only [s]
+    cage_a_series: np.ndarray | None = None  # bearing A's (cage.speed [rad/s], cage.slip) per step (record_cage)
 
 
 def probe_stiffness(s: Slave, t: float, inputs: dict, d: float = 1e-7, dt: float = 1e-7) -> np.ndarray:
@@ -106,11 +109,12 @@ def _exported_stiffness(s: Slave) -> np.ndarray | None:
 class FmuBearing:
     """A bearing FMU instance (mode 0) behind the master's small bearing interface."""
 
-    def __init__(self, model: Model, name: str, rotor: Rotor, exported_stiffness: bool):
+    def __init__(self, model: Model, name: str, rotor: Rotor, exported_stiffness: bool, window: float | None = None):
         self.name = name
         self.s = Slave(model, f"bearing_{name}")
-        st = self.s.initialize(real={**rotor.bearing_static_loads(), "inner_ring.speed": rotor.speed},
-                               integer={"coupling.mode": 0}, boolean={"stiffness.enabled": exported_stiffness})
+        extra = {} if window is None else {"stability.window": window}
+        st = self.s.initialize(real={**rotor.bearing_static_loads(), "inner_ring.speed": rotor.speed, **extra},
+                               integer={"coupling.mode": 0})
         if st > WARNING:
             raise RuntimeError(f"bearing {name} initialization failed: {self.s.errors()}")
         self._in_vrs = None
@@ -132,7 +136,12 @@ class FmuBearing:
         return None if st == OK else f"status {st}: {self.s.errors()[-1:]}"
 
     def cage(self) -> dict:
-        return dict(zip(_CAGE, self.s.get_real(_CAGE)))
+        out = dict(zip(_CAGE, self.s.get_real(_CAGE)))
+        out["stability.orbit_class"] = self.s.get_integer(["stability.orbit_class"])[0]
+        return out
+
+    def cage_now(self) -> list[float]:
+        return self.s.get_real(["cage.speed", "cage.slip"])
 
     def close(self) -> None:
         self.s.call("terminate")
@@ -142,14 +151,15 @@ class FmuBearing:
 class LibraryBearing:
     """The same bearing stepped through bearing_model directly (the benchmark's reference path)."""
 
-    def __init__(self, model, name: str, rotor: Rotor, exported_stiffness: bool):
+    def __init__(self, model, name: str, rotor: Rotor, exported_stiffness: bool, window: float | None = None):
         from bearing_model import BearingSpec, OperatingPoint
-        from bearing_model.simulate import Simulator
+        from bearing_model.simulate import SimulationSettings, Simulator
 
         loads = rotor.bearing_static_loads()
         self.name = name
+        settings = SimulationSettings() if window is None else SimulationSettings(metric_window=window)
         self.sim = Simulator(BearingSpec(), OperatingPoint(rotor.speed, loads["load.axial"], loads["load.radial"]),
-                             "displacement", keep_history=False)
+                             "displacement", settings, keep_history=False)
         self.ref = np.asarray(self.sim.equilibrium_ring_position(), dtype=float)
         self.sim.set_ring_motion(self.ref, np.zeros(5))
         self.sim.initialize(ring_pos=self.ref)
@@ -186,7 +196,12 @@ class LibraryBearing:
     def cage(self) -> dict:
         o, w = self.sim.outputs(), self.sim.window_metrics(None)
         return {"cage.speed": o["cage_speed"], "cage.slip": o["cage_slip"], "stability.sigma_v": w["sigma_v"],
-                "stability.max_pocket_force": w["max_pocket_force"], "stability.max_land_force": w["max_land_force"]}
+                "stability.max_pocket_force": w["max_pocket_force"], "stability.max_land_force": w["max_land_force"],
+                "stability.orbit_class": w["orbit_class_code"]}
+
+    def cage_now(self) -> list[float]:
+        o = self.sim.outputs()
+        return [float(o["cage_speed"]), float(o["cage_slip"])]
 
     def close(self) -> None:
         pass
@@ -195,7 +210,8 @@ class LibraryBearing:
 def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: float = 5e-3,
         coupling: str = "stiffness", rotor_substep: float = 2e-6, divergence: float = 2e-4,
         use_exported_stiffness: bool = True, backend: type = FmuBearing,
-        order: str = "gauss-seidel", predict: bool = True) -> CoSimResult:
+        order: str = "gauss-seidel", predict: bool = True, window: float | None = None,
+        record_cage: bool = False) -> CoSimResult:
     """Run the coupled rotor-bearing system; returns a :class:`CoSimResult`.
 
     ``divergence``: a rotor excursion above this [m] stops the run as diverged.
@@ -203,6 +219,9 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
     ``order``: "gauss-seidel" (bearings first, the rotor uses their end-of-step forces) or
     "jacobi" (all step from the same communication point; the rotor uses the forces at the
     start of the step: what libcosim's fixed-step algorithm does; plain coupling only).
+    ``window``: the bearings' ``stability.window`` [s] (None: the FMU default).
+    ``record_cage``: also read bearing A's ``cage.speed`` and ``cage.slip`` at every
+    communication point (``CoSimResult.cage_a_series``).
     """
     if order not in ("gauss-seidel", "jacobi") or (order == "jacobi" and coupling != "plain"):
         raise ValueError(f"order = {order!r} with coupling = {coupling!r}; allowed 'gauss-seidel', or 'jacobi' "
@@ -211,7 +230,7 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
         raise ValueError(f"coupling = {coupling!r}; allowed 'plain' or 'stiffness'")
     t_wall = time.perf_counter()
     exported = bool(coupling == "stiffness" and use_exported_stiffness)
-    bearings = {name: backend(model, name, rotor, exported) for name in ("A", "B")}
+    bearings = {name: backend(model, name, rotor, exported, window) for name in ("A", "B")}
 
     q, v = np.zeros(3), np.zeros(3)
     Ks = {}
@@ -226,7 +245,7 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
 
     n = int(round(duration / step))
     t_loop = time.perf_counter()
-    T, Q, FA, FB = [0.0], [q.copy()], [], []
+    T, Q, FA, FB, SLIP = [0.0], [q.copy()], [], [], []
     f_prev = {nm: Rotor.shaft_force(bearings[nm].force(), nm) for nm in bearings}
     FA.append(f_prev["A"])
     FB.append(f_prev["B"])
@@ -261,6 +280,8 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
         q, v = s_vec[:3], s_vec[3:]
         T.append(t + step)
         Q.append(q.copy())
+        if record_cage:
+            SLIP.append(bearings["A"].cage_now())
         FA.append(f_new["A"])
         FB.append(f_new["B"])
         if not np.all(np.isfinite(q)) or np.max(np.abs(q)) > divergence:
@@ -271,4 +292,5 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
         bearing.close()
     t_end = time.perf_counter()
     return CoSimResult(np.array(T), np.array(Q), np.array(FA), np.array(FB), ok, msg, cage,
-                       t_end - t_wall, K_tot if Ks else None, t_end - t_loop)
+                       t_end - t_wall, K_tot if Ks else None, t_end - t_loop,
+                       np.array(SLIP) if record_cage else None)

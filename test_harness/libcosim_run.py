@@ -50,7 +50,7 @@ def run_libcosim(bearing_fmu: str, rotor_fmu: str, rotor: Rotor = Rotor(), step:
         ex.real_initial_value(idx[b], vr[b]["inner_ring.speed"], rotor.speed)
     r = idx["rotor"]
     for n, x in (("rotor.mass", rotor.mass), ("rotor.unbalance", rotor.unbalance), ("rotor.gravity", rotor.gravity),
-                 ("rotor.damping", rotor.damping), ("rotor.speed", rotor.speed)):
+                 ("rotor.damping", rotor.damping), ("rotor.speed", rotor.speed), ("rotor.side_load", rotor.side_load)):
         ex.real_initial_value(r, vr["rotor"][n], x)
     for b, lb in (("A", "a"), ("B", "b")):
         for c in ("Fx", "Fy", "Fz"):

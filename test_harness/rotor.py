@@ -11,7 +11,7 @@ bearing B is mounted mirrored, its x axis along -x. Through the mirror x -> -x t
 displacement and force change sign, y and z do not.
 
 Static state: each bearing FMU runs in coupling mode 0 with ``load.axial`` = the preload
-and ``load.radial`` = half the rotor weight, so at zero rotor displacement both carry
+and ``load.radial`` = half the rotor weight plus half the side load, so at zero rotor displacement both carry
 their share of the static load and the rotor is in equilibrium (the FMU's ring inputs are
 displacements from that equilibrium).
 """
@@ -36,6 +36,8 @@ class Rotor:
         preload: axial preload of the back-to-back pair [N].
         speed: shaft speed [rad/s].
         damping: external viscous damping of the rotor centre (seals, housing) [N s/m].
+        side_load: steady radial force on the disc along +y, e.g. a belt pull or a gear
+            mesh force [N]; the pair shares it with the weight.
     """
 
     mass: float = 1.5
@@ -44,16 +46,29 @@ class Rotor:
     preload: float = 2000.0
     speed: float = 2.0 * math.pi * 20000.0 / 60.0
     damping: float = 0.0
+    side_load: float = 0.0
+
+    def __post_init__(self):
+        for name in ("mass", "preload"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"Rotor.{name} = {getattr(self, name)!r}; allowed > 0")
+        for name in ("unbalance", "gravity", "damping", "side_load"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"Rotor.{name} = {getattr(self, name)!r}; allowed finite and >= 0")
+
+    def static_radial_load(self) -> float:
+        """Steady radial load on the pair, weight plus side load [N] (along +y)."""
+        return self.mass * self.gravity + self.side_load
 
     def bearing_static_loads(self) -> dict[str, float]:
-        """``load.*`` of each bearing FMU: preload and half the weight [N]."""
-        return {"load.axial": self.preload, "load.radial": 0.5 * self.mass * self.gravity, "load.moment": 0.0}
+        """``load.*`` of each bearing FMU: preload and half the steady radial load [N]."""
+        return {"load.axial": self.preload, "load.radial": 0.5 * self.static_radial_load(), "load.moment": 0.0}
 
     def external_force(self, t: float) -> np.ndarray:
-        """Gravity plus the rotating unbalance force on the rotor centre [N] (x, y, z)."""
+        """Gravity, side load and the rotating unbalance force on the rotor centre [N] (x, y, z)."""
         w = self.speed
         f_u = self.unbalance * w * w
-        return np.array([0.0, self.mass * self.gravity + f_u * math.cos(w * t), f_u * math.sin(w * t)])
+        return np.array([0.0, self.static_radial_load() + f_u * math.cos(w * t), f_u * math.sin(w * t)])
 
     @staticmethod
     def ring_inputs(q: np.ndarray, v: np.ndarray, bearing: str) -> dict[str, float]:

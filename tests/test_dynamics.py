@@ -642,3 +642,56 @@ def test_simulator_stiffness_matches_jones_harris():
     np.testing.assert_allclose(np.diag(K), np.diag(Kq), rtol=1e-2)
     assert K[0, 1] == pytest.approx(Kq[0, 1], rel=5e-2)
     assert np.all(np.diag(K) > 0)
+
+
+def test_contact_stiffness_matches_hertz_closed_form_and_a_time_step_probe():
+    """Simulator.contact_stiffness (balls held) under pure thrust at 1000 r/min against the
+    closed form of rigid balls on Hertz springs: per inner contact the normal stiffness
+    dQ/d(delta) = 1.5 Q / delta along the contact normal n plus the geometric stiffness
+    Q / L t t^T of the normal turning about the groove's curvature centre in the ball's
+    radial plane (t the in-plane unit vector normal to n, L = (f_i - 1/2) D_w + delta, ball
+    centre to curvature centre; circumferentially the groove is a torus and the normal turns
+    about the ring axis, Q / (d_m / 2) ~ 1e-4 of the total, neglected), summed over the
+    balls; and against a
+    second method: central differences of the reaction after 10 ns of integration from
+    displaced imposed positions (get/set_state)."""
+    from bearing_model.thermal import at_operating_temperature
+
+    spec = BearingSpec()
+    sim = Simulator(spec, OperatingPoint(2 * math.pi * 1000 / 60, 2000.0, 0.0), "displacement", keep_history=False)
+    sim.initialize()
+    K = sim.contact_stiffness()
+    d, _ = diagnostics(sim.t, sim.y, sim.model.P, sim.model.BP, sim.model.GN, sim.model.GW, sim.model.TL,
+                       S.n_diag(spec.geometry.n_balls))
+    z = spec.geometry.n_balls
+    Qi, ai = d[S.diag_slice("Qi", z)], d[S.diag_slice("alpha_i", z)]
+    hot = at_operating_temperature(spec)
+    g, m = hot.geometry, hot.materials
+    ci = ball_race_constants(g.ball_diameter, g.f_inner, g.gamma, "inner",
+                             effective_modulus(m.rings.elastic_modulus, m.rings.poisson_ratio,
+                                               m.balls.elastic_modulus, m.balls.poisson_ratio))
+    delta = np.array([ci.deflection(q) for q in Qi])
+    L = (g.f_inner - 0.5) * g.ball_diameter + delta
+    psi = 2 * np.pi * np.arange(z) / z
+    Kh = np.zeros((3, 3))
+    for j in range(z):
+        n = np.array([math.sin(ai[j]), math.cos(ai[j]) * math.cos(psi[j]), math.cos(ai[j]) * math.sin(psi[j])])
+        t = np.array([math.cos(ai[j]), -math.sin(ai[j]) * math.cos(psi[j]), -math.sin(ai[j]) * math.sin(psi[j])])
+        Kh += 1.5 * Qi[j] / delta[j] * np.outer(n, n) + Qi[j] / L[j] * np.outer(t, t)
+    np.testing.assert_allclose(np.diag(K)[:3], np.diag(Kh), rtol=3e-3)
+    assert abs(K[1, 2]) < 1e-2 * K[1, 1] and abs(K[0, 1]) < 1e-6 * K[0, 0]
+    # roughly twice the quasi-static stiffness (outer contacts in series there)
+    Kq = sim.stiffness()
+    assert 1.7 < K[0, 0] / Kq[0, 0] < 2.5 and 1.7 < K[1, 1] / Kq[1, 1] < 2.5
+    st = sim.get_state()
+    base = np.array([sim.model.P[S.P[n]] for n in ("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")])
+    for j in range(3):
+        f = []
+        for sgn in (1.0, -1.0):
+            sim.set_state(st)
+            pos = base.copy()
+            pos[j] += sgn * 1e-8
+            sim.set_ring_motion(pos, np.zeros(5))
+            assert sim.advance(sim.t + 1e-8).ok
+            f.append(sim.reactions()[j])
+        assert -(f[0] - f[1]) / 2e-8 == pytest.approx(K[j, j], rel=1e-3)

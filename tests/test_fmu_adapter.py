@@ -130,7 +130,9 @@ def test_bearing_fmu_reproduces_the_library_bit_exactly(bearing):
     sv, mp, ml = s.get_real(["stability.sigma_v", "stability.max_pocket_force", "stability.max_land_force"])
     np.testing.assert_array_equal([sv, mp, ml], [wm["sigma_v"], wm["max_pocket_force"], wm["max_land_force"]])
     assert s.get_integer(["stability.orbit_class"]) == [wm["orbit_class_code"]]
-    assert math.isnan(s.get_real(["stiffness.axial"])[0])  # opt-in
+    assert math.isnan(s.get_real(["static_stiffness.axial"])[0])  # opt-in
+    K = s.get_real(["stiffness.axial", "stiffness.radial_y", "stiffness.tilt_z"])  # contact stiffness, always
+    assert all(math.isfinite(k) and k > 0 for k in K), K
     s.free()
 
 

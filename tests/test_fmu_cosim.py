@@ -55,6 +55,23 @@ def test_stiffness_coupling_stable_where_plain_is_not(bearing):
     assert K[1, 1] > 1e8 and K[2, 2] > 1e8 and K[0, 0] > 1e8  # N/m, two 7204AC bearings
 
 
+def test_exported_stiffness_is_the_probed_one_and_stabilises_the_loop(bearing):
+    """The FMU's stiffness.* (contact stiffness, balls held) against the master's own probe
+    through get/set FMU state and a 0.1 us step (a second method), and the coupling with it
+    stable at 200 us steps on a loaded rotor (Fr ~ 807 N per bearing) where plain diverges."""
+    rotor = Rotor(side_load=1600.0)
+    exported = run(bearing, rotor, step=2e-4, duration=5e-3, coupling="stiffness", use_exported_stiffness=True)
+    probed = run(bearing, rotor, step=2e-4, duration=5e-3, coupling="stiffness", use_exported_stiffness=False)
+    fine = run(bearing, rotor, step=1e-5, duration=5e-3, coupling="plain")
+    plain = run(bearing, rotor, step=2e-4, duration=5e-3, coupling="plain")
+    assert exported.ok and probed.ok and fine.ok, (exported.message, probed.message)
+    for i, j in ((0, 0), (1, 1), (2, 2)):
+        assert exported.stiffness[i, j] == pytest.approx(probed.stiffness[i, j], rel=2e-2)
+    amp = float(np.max(np.abs(fine.q[:, 1:])))
+    assert float(np.max(np.abs(exported.q[:, 1:]))) < 2.0 * amp
+    assert (not plain.ok) or float(np.max(np.abs(plain.q[:, 1:]))) > 10.0 * amp
+
+
 def test_shaft_and_bearing_forces_balance(bearing):
     rotor = Rotor(unbalance=0.0, damping=3000.0)
     r = run(bearing, rotor, step=1e-5, duration=5e-3, coupling="plain")
@@ -68,26 +85,54 @@ def test_shaft_and_bearing_forces_balance(bearing):
 
 
 def test_cage_outputs_agree_with_a_standalone_library_run(bearing):
+    """Rotor with a 1600 N side load (each bearing ~Fa 2000 N, Fr 807 N, the reference case:
+    a whirling cage on a circle orbit), 0.6 s co-simulated with the stiffness coupling; the
+    FMU's window outputs over the last 0.3 s against a standalone load-driven library run at
+    the bearing loads the co-simulation measured. The whirl is chaotic, so the two runs are
+    two realisations of the same motion: the tolerances come from the spread of the library
+    run itself over six 50 ms blocks of the window (3 standard errors of a difference).
+    Cage slip is referenced to each run's own start (its contact angle), so the absolute cage
+    speed is compared."""
     from bearing_model import BearingSpec, OperatingPoint
-    from bearing_model.simulate import Simulator
+    from bearing_model.simulate import SimulationSettings, Simulator
+    from bearing_model.stability import whirl_speed_deviation
 
-    rotor = Rotor(unbalance=0.0, damping=3000.0)
-    duration = 5e-3
-    r = run(bearing, rotor, step=1e-5, duration=duration, coupling="plain")
+    duration, window = 0.6, 0.3
+    rotor = Rotor(unbalance=0.0, damping=3000.0, side_load=1600.0)
+    r = run(bearing, rotor, step=1e-4, duration=duration, coupling="stiffness", use_exported_stiffness=False,
+            rotor_substep=1e-5, window=window, record_cage=True)
     assert r.ok, r.message
-    loads = rotor.bearing_static_loads()
-    sim = Simulator(BearingSpec(), OperatingPoint(rotor.speed, loads["load.axial"], loads["load.radial"]), "load",
-                    keep_history=False)
+    late = r.t >= duration - window
+    f = r.f_a[late].mean(axis=0)  # bearing A on the shaft = minus the FMU's reaction on its ring
+    fa, fr = -f[0], float(np.hypot(f[1], f[2]))
+    assert fa == pytest.approx(rotor.preload, rel=0.05) and fr == pytest.approx(0.5 * rotor.static_radial_load(),
+                                                                                 rel=0.05)
+    sim = Simulator(BearingSpec(), OperatingPoint(rotor.speed, fa, fr), "load", SimulationSettings(metric_window=window),
+                    keep_history=True)
     sim.initialize()
     assert sim.advance(duration).ok
-    out, wm = sim.outputs(), sim.window_metrics(None)
-    assert r.cage_a["cage.speed"] == pytest.approx(out["cage_speed"], rel=2e-3)
-    assert r.cage_a["cage.slip"] == pytest.approx(out["cage_slip"], abs=2e-3)
-    for key, name in (("sigma_v", "stability.sigma_v"), ("max_pocket_force", "stability.max_pocket_force")):
-        a, b = r.cage_a[name], wm[key]
-        assert math.isnan(a) == math.isnan(b), (name, a, b)
-        if not math.isnan(b):
-            assert a == pytest.approx(b, rel=0.25, abs=1.0), (name, a, b)
+    wm, res = sim.window_metrics(None), sim.result()
+    s, t = res.series, res.t
+    blocks = [(t >= lo) & (t < lo + 0.05) for lo in np.arange(duration - window, duration - 1e-9, 0.05)]
+    assert len(blocks) == 6
+
+    def tol(per_block):  # 3 standard errors of the difference of two window means
+        return 3.0 * math.sqrt(2.0) * float(np.std(per_block, ddof=1)) / math.sqrt(len(per_block))
+
+    fmu = r.cage_a
+    assert fmu["stability.orbit_class"] == wm["orbit_class_code"] == 1  # circle, both
+    sv_blocks = [whirl_speed_deviation(np.hypot(s["cage_vy"][b], s["cage_vz"][b])) for b in blocks]
+    assert abs(fmu["stability.sigma_v"] - wm["sigma_v"]) <= tol(sv_blocks), (fmu["stability.sigma_v"], wm["sigma_v"],
+                                                                              sv_blocks)
+    speed_fmu = float(r.cage_a_series[late[1:], 0].mean())
+    speed_lib = float(s["cage_speed"][t >= duration - window].mean())
+    speed_blocks = [float(s["cage_speed"][b].mean()) for b in blocks]
+    assert abs(speed_fmu - speed_lib) <= tol(speed_blocks), (speed_fmu, speed_lib, speed_blocks)
+    for name, series in (("stability.max_pocket_force", "pocket_force"), ("stability.max_land_force", "land_force")):
+        block_max = [float(np.max(s[series][b])) for b in blocks]
+        # an independent 0.3 s window: at least the smallest 50 ms block maximum of the library
+        # run, at most 1.5 x its window maximum
+        assert min(block_max) <= fmu[name] <= 1.5 * wm[name.replace("stability.", "")], (name, fmu[name], block_max)
 
 
 def test_libcosim_runs_the_same_coupled_case(bearing):
