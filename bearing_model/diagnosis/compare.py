@@ -8,7 +8,9 @@ integration (``traction.strips`` 3), clearances +10 % (pocket, guide, radial) an
 x0.85 / x1.15. It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the
 model-form uncertainty sigma_form of every cell, the root-sum-square departure of the members
 that are not calibrated (independent departures that a real bearing has all at once) (Kennedy & O'Hagan 2001: a discrepancy allowance, so that calibration does
-not have to absorb it), floored at ``FORM_FLOOR`` x |nominal|.
+not have to absorb it), floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal|
+for the mean cage speed: it is set by the kinematics to a fraction of a percent, and a 5 %
+floor would hide every slip change).
 
 Calibrated on the training runs only (so that a held-out point cannot be absorbed):
 
@@ -16,6 +18,13 @@ Calibrated on the training runs only (so that a held-out point cannot be absorbe
   within [0.95, 1.05]: weighted median of measured/simulated amplitude over well-determined
   cells (sigma_total < 20 % of the amplitude);
 * sensor offset of ``cage_y`` and ``cage_z`` (probe gap), within +/- 100 um: mean DC residual;
+* the radial clearance (the second uncertain nominal parameter: it sets the loaded contact
+  angle, hence the kinematic cage speed) within +/- 10 % (prior N(0, 5 %)), fitted to the
+  mean cage speed of the training points only, through the sensitivity of the radial+10 %
+  member. The mean cage speed is the one cell where that dependence is kinematic and
+  smooth; elsewhere (orbit orders in a chaotic whirl) the member stays a form allowance.
+  Calibrated, its member no longer inflates sigma_form of the mean cage speed, which is then
+  sharp enough to show a slip change (gas drag, traction) of a fraction of a percent;
 * ``traction.scale`` within [0.8, 1.2] (the uncertain nominal parameter; Table 1 traction
   data scatter about +/-20 %): minimum of the chi^2 of all scored training cells plus a
   Gaussian prior N(1, 0.1^2), through the magnitude-domain sensitivity of the two traction
@@ -43,12 +52,16 @@ __all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "ENSEMBLE", "PointData", 
 
 MAX_WINDOW = 0.08  #: longest analysed window [s]
 FORM_FLOOR = 0.05  #: relative floor of the model-form uncertainty [-]
+SPEED_DC_FLOOR = 1e-3  #: relative floor of the model-form uncertainty of the mean cage speed [-]
 GAIN_CHANNELS = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
 GAIN_BOUNDS = (0.95, 1.05)
 OFFSET_CHANNELS = ("cage_y", "cage_z")
 OFFSET_BOUND = 100e-6  #: [m]
 TRACTION_BOUNDS = (0.8, 1.2)
 TRACTION_PRIOR_SD = 0.1
+RADIAL_BOUNDS = (-0.10, 0.10)  #: relative change of the radial clearance [-]
+RADIAL_PRIOR_SD = 0.05
+SPEED_DC = ("cage_speed", "stationary", "DC")
 #: cells masked by the y-probe runout nuisance (not scored)
 MASKED_CELLS = {("cage_y", "cage", 1), ("cage_orbit", "cage", 1), ("cage_orbit", "cage", -1)}
 #: form ensemble (dotted path -> value or ("x", factor)); the two traction members give the sensitivity
@@ -106,6 +119,7 @@ class PointData:
     nom: np.ndarray
     J_traction: np.ndarray
     sig_form: np.ndarray
+    J_radial: np.ndarray | None = None  #: d(cell)/d(relative radial clearance), mean cage speed only
     role: str = "train"
     meas_features: FeatureSet | None = None
     sim_channels: dict | None = None
@@ -211,13 +225,20 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None) -> tuple[list
         is_order = np.array([c[1] in ("cage", "shaft") for c in cells])
         mag = lambda v: np.where(is_order, np.abs(v), v.real)  # noqa: E731
         dev = np.array([mag(v) - mag(nom) for n, v in ens if not n.startswith("traction")])
+        names = [n for n, _ in ens if not n.startswith("traction")]
+        J_radial = np.zeros(len(cells), dtype=complex)
+        if SPEED_DC in cells:  # calibrated through the mean cage speed: not a form allowance there
+            k = cells.index(SPEED_DC)
+            J_radial[k] = (ed["radial+10%"][k] - nom[k]).real / 0.10
+            dev[names.index("radial+10%"), k] = 0.0
         # root-sum-square over the members: the truth departs in all of them at once
         sig_form = np.sqrt(np.sum(dev ** 2, axis=0))
-        sig_form = np.maximum(sig_form, FORM_FLOOR * np.abs(mag(nom)))
+        floor = np.array([SPEED_DC_FLOOR if c == ("cage_speed", "stationary", "DC") else FORM_FLOOR for c in cells])
+        sig_form = np.maximum(sig_form, floor * np.abs(mag(nom)))
         pd = PointData(run=run, spec=spec, op=op, label=point_label(op), window=window, cells=cells,
                        is_order=is_order, meas=_vector(measf, cells),
                        sig_meas=np.array([measf.sigma[c] for c in cells]), nom=nom, J_traction=J,
-                       sig_form=sig_form, meas_features=measf, sim_channels=ch)
+                       sig_form=sig_form, J_radial=J_radial, meas_features=measf, sim_channels=ch)
         points.append(pd)
     return points, warns
 
@@ -249,11 +270,14 @@ class Calibration:
     gains: dict = field(default_factory=dict)
     offsets: dict = field(default_factory=dict)
     traction_scale: float = 1.0
+    radial_change: float = 0.0  #: relative change of geometry.radial_clearance [-]
     bounds: dict = field(default_factory=lambda: {"gain": GAIN_BOUNDS, "offset_m": (-OFFSET_BOUND, OFFSET_BOUND),
-                                                  "traction.scale": TRACTION_BOUNDS})
+                                                  "traction.scale": TRACTION_BOUNDS,
+                                                  "radial_clearance_change": RADIAL_BOUNDS})
 
     def to_dict(self) -> dict:
         return {"gains": self.gains, "offsets_m": self.offsets, "traction.scale": self.traction_scale,
+                "radial_clearance_change": self.radial_change,
                 "bounds": {k: list(v) for k, v in self.bounds.items()},
                 "delay": "not estimated (features are delay-invariant)",
                 "probe_runout": "removed per run (y-probe runout, c+1 - conj(c-1))"}
@@ -262,6 +286,8 @@ class Calibration:
 def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> np.ndarray:
     """Predicted measured cell values (magnitude for order cells, value for real cells)."""
     c = p.nom + (cal.traction_scale - p.spec.traction.scale) * p.J_traction
+    if p.J_radial is not None and cal.radial_change:
+        c = c + cal.radial_change * p.J_radial
     if extra is not None:
         c = c + extra
     v = np.where(p.is_order, np.abs(c), c.real)
@@ -306,6 +332,18 @@ def calibrate(points: list[PointData]) -> Calibration:
         r = sum(float(np.sum(cell_z(p, predict(p, tmp))[scored_mask(p)] ** 2)) for p in train)
         cost.append(r + ((s_ - 1.0) / TRACTION_PRIOR_SD) ** 2)
     cal.traction_scale = float(grid[int(np.argmin(cost))])
+    # 1b) radial clearance through the mean cage speed (traction held)
+    grid_r = np.linspace(*RADIAL_BOUNDS, 81)
+    cost = []
+    for r_ in grid_r:
+        tmp = Calibration(traction_scale=cal.traction_scale, radial_change=float(r_))
+        c = 0.0
+        for p in train:
+            if SPEED_DC in p.cells:
+                k = p.index(SPEED_DC)
+                c += float(cell_z(p, predict(p, tmp))[k] ** 2)
+        cost.append(c + (r_ / RADIAL_PRIOR_SD) ** 2)
+    cal.radial_change = float(grid_r[int(np.argmin(cost))])
     # 2) gains: weighted median of measured/predicted over well-determined AC cells
     for ch in GAIN_CHANNELS:
         ratios, weights = [], []

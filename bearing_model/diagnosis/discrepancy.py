@@ -93,6 +93,8 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, loc, max_cells: i
             i = p.index(cell)
             d = float(_row(p) @ xi)
             c = p.nom[i] + (cal.traction_scale - p.spec.traction.scale) * p.J_traction[i]
+            if p.J_radial is not None:
+                c = c + cal.radial_change * p.J_radial[i]
             if p.is_order[i]:
                 extra[p.label][i] = c * (d / abs(c)) if abs(c) > 0 else d
             else:

@@ -7,7 +7,9 @@ p-values (two-sided, per cell):
   2|c_meas|^2 / sigma_tot^2 follows a non-central chi-square with 2 degrees of freedom and
   non-centrality 2|c_pred|^2 / sigma_tot^2 under "model + noise" (Rice);
 * DC and band cells: (m - pred) / sqrt(sigma_meas^2 + sigma_form^2) against Student t with
-  3 degrees of freedom (sigma_meas is a 4-block batch-means estimate).
+  the Welch-Satterthwaite degrees of freedom (sigma_meas is a 4-block batch-means estimate,
+  3 degrees of freedom; sigma_form is taken as known): 3 when the measurement noise
+  dominates, tending to the normal when the model-form allowance does.
 
 Benjamini & Hochberg (JRSS-B 57:289, 1995) at level ``q`` over all scored cells of all
 points gives the located cells. Figures: a heat map of -log10 p by cell and point, and
@@ -57,7 +59,8 @@ def cell_pvalues(p: PointData, pred: np.ndarray) -> np.ndarray:
             if s <= 0:
                 continue
             tt = (m[i] - pred[i]) / s
-            out[i] = min(1.0, 2.0 * stats.t.sf(abs(tt), 3))
+            nu = 3.0 * (s * s / max(p.sig_meas[i] ** 2, 1e-300)) ** 2  # Welch-Satterthwaite
+            out[i] = min(1.0, 2.0 * stats.t.sf(abs(tt), min(nu, 1e6)))
     return out
 
 

@@ -78,7 +78,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     choose_roles(points)
     cal = calibrate(points)
     say(f"calibrated on {sum(p.role == 'train' for p in points)} training points: traction.scale "
-        f"{cal.traction_scale:.3f}, gains {', '.join(f'{k} {v:.3f}' for k, v in cal.gains.items())}")
+        f"{cal.traction_scale:.3f}, radial clearance {100 * cal.radial_change:+.1f} %, gains {', '.join(f'{k} {v:.3f}' for k, v in cal.gains.items())}")
     loc = locate(points, cal)
     train_cells = loc.located_cells(("train",))
     say(f"located {len(loc.discoveries)} cells ({len(train_cells)} distinct on training points)")
