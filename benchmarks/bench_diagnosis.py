@@ -45,6 +45,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="4 cases: 2 effects, 1 control, 1 outside the catalogue")
     ap.add_argument("--report", action="store_true", help="write the Markdown report of every case")
     ap.add_argument("--rescore", action="store_true", help="only re-score <out>/rows.jsonl and print the table")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="run the cases as a study on a local pool of this many processes (resumable)")
+    ap.add_argument("--scheduler", default=None, help="run the cases as a study on this Dask scheduler (tcp://...)")
     a = ap.parse_args(argv)
     if a.rescore:
         rows = [json.loads(ln) for ln in (Path(a.out) / "rows.jsonl").read_text().splitlines() if ln.strip()]
@@ -58,9 +61,10 @@ def main(argv=None) -> int:
         cases = case_list(n_controls=a.controls, seeds_per=a.seeds, control_seed0=a.control_seed, seed0=a.seed)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "rows.jsonl").write_text("")
+    if a.workers is None and a.scheduler is None:
+        (out / "rows.jsonl").write_text("")
     t0 = time.time()
-    rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report)
+    rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report, workers=a.workers, scheduler=a.scheduler)
     table = format_table(rows)
     print()
     print(table)

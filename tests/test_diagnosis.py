@@ -253,3 +253,20 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache)
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False)
     assert v["verdict"] == "none" and v["effect"] is None and v["parameter"] is None
+
+
+def test_benchmark_runs_on_the_study_runner(tmp_path, cache):
+    """run_benchmark(workers=1): the cases are the points of a study; the row of a case equals
+    the one the serial path gives, and a case that fails (an unknown effect id) is recorded
+    as skipped with its error while the other case finishes."""
+    from bearing_model.diagnosis.benchmark import CaseSpec, run_benchmark
+
+    cases = [CaseSpec("control", 2, None, 0.0, OPS4), CaseSpec("broken", 3, "no_such_effect", 1.0, OPS4)]
+    rows = run_benchmark(cases, tmp_path / "w", cache_dir=cache, progress=None, workers=1)
+    assert [r["name"] for r in rows] == ["control", "broken"]
+    assert rows[0]["verdict"] == "none" and rows[0]["expected"] == "none" and not rows[0]["false_discovery"]
+    assert "skipped" in rows[1] and "no_such_effect" in rows[1]["skipped"]
+    assert (tmp_path / "w" / "study" / "manifest.json").exists()
+    assert len((tmp_path / "w" / "rows.jsonl").read_text().splitlines()) == 2
+    serial = run_benchmark(cases[:1], tmp_path / "s", cache_dir=cache, progress=None)
+    assert serial[0]["verdict"] == rows[0]["verdict"] and serial[0]["located"] == rows[0]["located"]

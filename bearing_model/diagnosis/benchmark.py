@@ -22,6 +22,20 @@ shifts the whirl phase); C2 likewise on the cage-synchronous part (C2_raw: liter
 nuisance (runout, offset, gain error) in the effect's strongest channel; C4 an oracle
 matched filter with the true signature would reject "no effect" at p < 1e-3
 (z_oracle > 3.09). A case failing C4 expects "no discovery".
+
+C4 oracle. The signature is s = f(truth with the effect) - f(truth without), per cell of
+the diagnosis (magnitudes of order cells, DC and band values), noise-free. What any
+comparison with a model must contend with is the measurement noise of the cell *and* the
+model-form allowance (the truth's clearances and traction are unknown within +/- 10-15 %;
+the nominal's form ensemble gives sigma_form per cell, the same allowance the diagnosis
+uses), and, where the cage whirl is chaotic, the decorrelation that any perturbation causes:
+a *null* truth run (traction x (1 + 1e-6), no effect) gives the chaos-only change s0 per
+cell. The oracle's squared signal-to-noise ratio is sum (s^2 - s0^2) / (sigma_meas^2 +
+sigma_form^2) over the scored cells of all points (order cells: 0.5 sigma_meas^2, a
+magnitude's noise); C4 holds when its square root exceeds 3.09 (one-sided p < 1e-3 at the
+expected statistic). The earlier oracle, noise only and no chaos correction, is kept as
+``C4_noise_only`` / ``z_oracle_noise_only``: in a chaotic whirl it counts the
+decorrelation as signature and calls almost every case detectable.
 """
 from __future__ import annotations
 
@@ -41,7 +55,7 @@ from .features import extract_features
 from .recording import write_run
 from .simcache import OUTPUT_INTERVAL, STARTUP, simulate_channels
 
-__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_benchmark", "case_list",
+__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_case", "run_benchmark", "study_point", "case_list",
            "score_cases", "format_table"]
 
 #: (rpm, axial N, radial N): 3 speeds x 2 axial loads (chosen where the cage orbit is regular:
@@ -139,6 +153,44 @@ def _rms(x):
     return float(np.sqrt(np.mean(np.square(x))))
 
 
+#: relative perturbation of the null run (chaos-only change) of the C4 oracle
+NULL_PERTURBATION = 1e-6
+
+
+def _oracle_snr(folder, runs, cache_dir) -> tuple[float, dict]:
+    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2) and the per-point contributions."""
+    from .compare import MASKED_CELLS, prepare_points
+    from .recording import read_recording_set
+
+    points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir)
+    total, per, chaos_var = 0.0, {}, 0.0
+    for p, (op, w, wo, nom, null) in zip(points, runs):
+        fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
+        fo = extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
+        f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"])
+        acc = 0.0
+        for i, cell in enumerate(p.cells):
+            if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:
+                continue
+            if p.is_order[i]:
+                sgn = abs(fw.value[cell]) - abs(fo.value[cell])
+                s0 = abs(f0.value[cell]) - abs(fo.value[cell])
+                var = 0.5 * p.sig_meas[i] ** 2 + p.sig_form[i] ** 2
+            else:
+                sgn = float(np.real(fw.value[cell] - fo.value[cell]))
+                s0 = float(np.real(f0.value[cell] - fo.value[cell]))
+                var = p.sig_meas[i] ** 2 + p.sig_form[i] ** 2
+            if var > 0:
+                acc += (sgn * sgn - s0 * s0) / var
+                chaos_var += 2.0 * (s0 * s0 / var) ** 2
+        per[p.label] = acc
+        total += acc
+    # z of the excess over the chaos-only change (each cell's chaos change taken as a random
+    # variable of variance s0^2: sum s^2/var then has spread sqrt(2 sum (s0^2/var)^2))
+    z_excess = total / math.sqrt(chaos_var) if chaos_var > 0 else (math.inf if total > 0 else 0.0)
+    return math.sqrt(max(total, 0.0)), per, z_excess
+
+
 def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict:
     """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record."""
     rng = np.random.default_rng(case.seed)
@@ -161,10 +213,14 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         w = simulate_channels(truth, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
         wo = w if case.effect is None else simulate_channels(base, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
         nom = simulate_channels(BearingSpec(), op, window, STARTUP, None, cache_dir)
-        for which, r in (("truth", w), ("truth without the effect", wo), ("nominal", nom)):
+        null = wo
+        if case.effect is not None:
+            null = simulate_channels(base.replace(**{"traction.scale": base.traction.scale * (1 + NULL_PERTURBATION)}),
+                                     op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
+        for which, r in (("truth", w), ("truth without the effect", wo), ("nominal", nom), ("null", null)):
             if r["_status"] != "ok" or r["t"].size != nom["t"].size:
                 raise CaseFailed(f"{case.name}: the {which} run at {rpm} rpm / {fa} N stopped: {r['_status']}")
-        runs.append((op, w, wo, nom))
+        runs.append((op, w, wo, nom, null))
     # the effect's contribution to the phase-locked (cage-synchronous) signal, per channel:
     # sqrt(sum_k (|c_k,with| - |c_k,without|)^2 / 2 + dDC^2). Where the cage whirl is chaotic
     # a perturbation shifts the whirl phase and the literal sample-by-sample RMS(with -
@@ -182,7 +238,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         return math.sqrt(acc)
 
     c2_sync = []
-    for _, w, wo, nom in runs:
+    for _, w, wo, nom, _null in runs:
         fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
         fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
         fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"])
@@ -209,7 +265,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
     c1, c1_raw, c2, c2_raw, c3, zor = True, True, True, True, False, 0.0
     c2_ratio = []
-    for k, (op, w, wo, nom) in enumerate(runs):
+    for k, (op, w, wo, nom, _null) in enumerate(runs):
         fs = 1.0 / OUTPUT_INTERVAL
         t = w["t"] + STARTUP
         th_c = np.concatenate([[0.0], np.cumsum(0.5 * (w["cage_speed"][1:] + w["cage_speed"][:-1]) * np.diff(t))])
@@ -269,8 +325,17 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     rec["C2_max_ratio"] = float(max(c2_sync)) if c2_sync else None
     rec["C2_raw_max_ratio"] = float(max(c2_ratio)) if c2_ratio else None
     rec["C3"] = bool(c3) if case.effect is not None else None
-    rec["z_oracle"] = float(math.sqrt(zor))
-    rec["C4"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
+    rec["z_oracle_noise_only"] = float(math.sqrt(zor))
+    rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
+    if case.effect is not None:
+        snr, per, z_excess = _oracle_snr(folder, runs, cache_dir)
+        rec["z_oracle"] = snr
+        rec["z_oracle_per_point"] = per
+        rec["z_excess_over_chaos"] = z_excess
+        rec["C4"] = bool(snr > 3.09 and z_excess > 3.09)
+    else:
+        rec["z_oracle"] = None
+        rec["C4"] = None
     return rec
 
 
@@ -282,40 +347,109 @@ def _expected(rec) -> str:
     return rec["effect"] if rec["C4"] else "none"
 
 
-def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report: bool = False) -> list:
-    """Generate, diagnose and score every case; returns one row per case (also in rows.jsonl)."""
+def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False) -> dict:
+    """Generate, diagnose and score one case; returns its row (a ``skipped`` row if the truth
+    model could not produce it). Writes ``<work>/<case>`` (recordings), ``<case>_truth.json``
+    and ``<case>_out`` (verdict, report)."""
     from . import diagnose
 
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for case in cases:
-        t0 = time.time()
-        folder = work / case.name
-        try:
-            rec = generate_case(case, folder, cache_dir, progress=None)
-        except CaseFailed as e:
-            row = {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta,
-                   "skipped": str(e)}
-            rows.append(row)
+    t0 = time.time()
+    folder = work / case.name
+    try:
+        rec = generate_case(case, folder, cache_dir, progress=None)
+    except CaseFailed as e:
+        return {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta, "skipped": str(e)}
+    (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
+    t1 = time.time()
+    v = diagnose(folder, work / f"{case.name}_out", progress=False, cache_dir=cache_dir, report=report)
+    rec.update(_score(rec, v))
+    rec["time_generate_s"] = t1 - t0
+    rec["time_diagnose_s"] = time.time() - t1
+    return json.loads(json.dumps(rec, default=float))  # plain JSON types (numpy scalars converted)
+
+
+def _progress_line(rec: dict) -> str:
+    if "skipped" in rec:
+        return f"{rec['name']:28s} skipped: {rec['skipped']}"
+    z = rec.get("z_oracle")
+    return (f"{rec['name']:28s} C1-4 {''.join('1' if rec.get(c) else '0' for c in ('C1', 'C2', 'C3', 'C4'))} "
+            f"z_oracle {z if z is not None else float('nan'):6.1f} "
+            f"expected {rec['expected']:24s} got {rec['verdict']:11s} {str(rec.get('named')):24s} "
+            f"({rec['time_diagnose_s']:.0f} s)")
+
+
+#: outputs of a benchmark case in the study table (the full row is in its summary.json)
+STUDY_OUTPUTS = ("expected", "verdict", "named", "top1", "located_right", "false_discovery", "z_oracle",
+                 "time_diagnose_s")
+
+
+def study_point(params) -> tuple[dict, None]:
+    """Point function for the study runner (``model = "bearing_model.diagnosis.benchmark:study_point"``):
+    one case from ``case.name``, ``case.seed``, ``case.effect`` ("" for a control),
+    ``case.theta`` and ``case.ops`` (JSON list of [rpm, axial N, radial N]), with
+    ``bench.work_dir`` and ``bench.cache_dir`` ("" for the default)."""
+    eff = params["case.effect"] or None
+    ops = tuple(tuple(o) for o in json.loads(params["case.ops"])) if params.get("case.ops") else DEFAULT_OPS
+    case = CaseSpec(str(params["case.name"]), int(params["case.seed"]), eff, float(params["case.theta"]), ops)
+    row = run_case(case, params["bench.work_dir"], params.get("bench.cache_dir") or None,
+                   bool(params.get("bench.report", False)))
+    return row, None
+
+
+def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report: bool = False,
+                  workers: int | None = None, scheduler=None) -> list:
+    """Generate, diagnose and score every case; returns one row per case (also in rows.jsonl).
+
+    Serial in this process by default. With ``workers`` (a local process pool) or a Dask
+    ``scheduler`` the cases run as the points of a study (:func:`bearing_model.studies.run_study`,
+    folder ``<work>/study``): a crashed or failed case is recorded and the others finish, and
+    an interrupted benchmark resumes where it stopped. Workers share ``cache_dir`` and
+    ``work_dir`` (a shared file system for Dask)."""
+    work = Path(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    if workers is None and scheduler is None:
+        rows = []
+        for case in cases:
+            rec = run_case(case, work, cache_dir, report)
+            rows.append(rec)
             with (work / "rows.jsonl").open("a") as fh:
-                fh.write(json.dumps(row, default=float) + "\n")
+                fh.write(json.dumps(rec, default=float) + "\n")
             if progress:
-                progress(f"{case.name:28s} skipped: {e}")
-            continue
-        (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
-        t1 = time.time()
-        v = diagnose(folder, work / f"{case.name}_out", progress=False, cache_dir=cache_dir, report=report)
-        rec.update(_score(rec, v))
-        rec["time_generate_s"] = t1 - t0
-        rec["time_diagnose_s"] = time.time() - t1
+                progress(_progress_line(rec))
+        return rows
+    from ..studies import Study, Zipped, run_study
+
+    st = Study("diagnosis-benchmark", model="bearing_model.diagnosis.benchmark:study_point",
+               base={"bench.work_dir": str(work.resolve()), "bench.cache_dir": "" if cache_dir is None else
+                     str(Path(cache_dir).resolve()), "bench.report": bool(report)},
+               variations=(Zipped({"case.name": [c.name for c in cases], "case.seed": [c.seed for c in cases],
+                                   "case.effect": [c.effect or "" for c in cases],
+                                   "case.theta": [float(c.theta) for c in cases],
+                                   "case.ops": [json.dumps([list(o) for o in c.ops]) for c in cases]}),),
+               outputs=STUDY_OUTPUTS)
+    res = run_study(st, work / "study", scheduler=scheduler, workers=workers, progress=bool(progress))
+    by_name, name_of = {}, {}
+    for pid, e in res.manifest["points"].items():
+        name_of[pid] = e["params"]["case.name"]
+        summ = (res.store.read_point(pid) or {}).get("summary")
+        if summ:
+            by_name[name_of[pid]] = summ
+    errors = {name_of.get(pid): msg for pid, msg in res.failed.items()}
+    rows = []
+    for c in cases:
+        rec = by_name.get(c.name)
+        if rec is None:
+            err = str(errors.get(c.name) or "no result").splitlines()[0]
+            rec = {"name": c.name, "seed": c.seed, "effect": c.effect, "theta": c.theta,
+                   "skipped": f"the case failed in the study runner: {err}"}
         rows.append(rec)
-        with (work / "rows.jsonl").open("a") as fh:
-            fh.write(json.dumps(rec, default=float) + "\n")
         if progress:
-            progress(f"{case.name:28s} C1-4 {''.join('1' if rec.get(c) else '0' for c in ('C1', 'C2', 'C3', 'C4'))} "
-                     f"expected {_expected(rec):24s} got {v['verdict']:11s} {str(v.get('effect')):24s} "
-                     f"({rec['time_diagnose_s']:.0f} s)")
+            progress(_progress_line(rec))
+    with (work / "rows.jsonl").open("w") as fh:
+        for rec in rows:
+            fh.write(json.dumps(rec, default=float) + "\n")
     return rows
 
 
@@ -377,6 +511,9 @@ def score_cases(rows: list) -> dict:
     for name, sel, key in (("locate", det, "located_right"), ("top1", det, "top1"), ("top3", det, "top3")):
         k = sum(bool(r.get(key)) for r in sel)
         s[name] = (k, len(sel), wilson(k, len(sel)))
+    for name, key in (("locate_all_effect_cases", "located_right"), ("top1_all_effect_cases", "top1")):
+        k = sum(bool(r.get(key)) for r in eff)  # whatever C4 says (the same cases, no selection)
+        s[name] = (k, len(eff), wilson(k, len(eff)))
     named = [r for r in det if r.get("top1") and "param_rel_err" in r]
     k = sum(r["param_rel_err"] <= 0.2 for r in named)
     s["param_within_20pct"] = (k, len(named), wilson(k, len(named)))
