@@ -270,3 +270,18 @@ def test_benchmark_runs_on_the_study_runner(tmp_path, cache):
     assert len((tmp_path / "w" / "rows.jsonl").read_text().splitlines()) == 2
     serial = run_benchmark(cases[:1], tmp_path / "s", cache_dir=cache, progress=None)
     assert serial[0]["verdict"] == rows[0]["verdict"] and serial[0]["located"] == rows[0]["located"]
+
+
+def test_template_ladder_is_piecewise_linear_in_theta():
+    """catalogue.change: 0 at theta = 0, the stored change at each rung, linear between rungs
+    and beyond the last one, the first segment through 0 for the other sign."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis.catalogue import change
+
+    c1, c2, c3 = np.array([1.0 + 1j, 2.0]), np.array([1.5 + 1j, 3.0]), np.array([1.0 + 0j, 5.0])
+    p = SimpleNamespace(nom=np.zeros(2, complex), templates={"e": [(1.0, c1), (2.0, c2), (4.0, c3)]})
+    np.testing.assert_allclose(change(p, "e", 0.0), 0.0)
+    for th, want in ((1.0, c1), (2.0, c2), (4.0, c3), (0.5, 0.5 * c1), (1.5, 0.5 * (c1 + c2)),
+                     (3.0, 0.5 * (c2 + c3)), (6.0, c3 + (c3 - c2)), (-1.0, -c1)):
+        np.testing.assert_allclose(change(p, "e", th), want, err_msg=str(th))

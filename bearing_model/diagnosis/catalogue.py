@@ -25,24 +25,28 @@ id                          engine parameter (theta)               signature (fr
                             [m/s^2]
 ==========================  =====================================  =============================
 
-Fitting uses *linearised signature templates*: for every candidate and point one engine run
-at a reference value theta_ref gives the complex cell change T = c(theta_ref) - c(0); the
-prediction at theta is c_cal + (theta / theta_ref) T, compared in magnitude with the
-measurement (so interference with the nominal content is kept). When the effect moves the
-cage speed enough that the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
-window, the complex difference is meaningless and T is built in magnitudes along the
-nominal phase instead. theta is fitted on the
-training points by a bounded 1-D profile of chi^2 (nuisances from :func:`compare.calibrate`),
-with a 90 % profile interval (Delta chi^2 = 2.71 x overdispersion), widened to at least
-+/- 1.645 jackknife standard errors of the leave-one-point-out estimates. For candidates
-that pass, the template is refined by secant steps: a new engine run at the fitted theta
-replaces the template and theta is refitted (:func:`refine_candidate`).
+Fitting uses *signature templates*: for every candidate and point, engine runs at a ladder
+of values theta_k = (0.5, 1, 2) x the catalogue's reference value give the complex cell
+changes T_k = c(theta_k) - c(0); the prediction at theta is c_cal + T(theta), T piecewise
+linear in theta through the ladder (so a saturating effect, e.g. land damping, is followed
+beyond its reference value), compared in magnitude with the measurement (so interference
+with the nominal content is kept). When the effect moves the cage speed enough that the
+cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the window, the complex difference
+is meaningless and T_k is built in magnitudes along the nominal phase instead. theta is
+fitted on the training points by a bounded 1-D profile of chi^2, with ``traction.scale``
+re-profiled at every theta (+/- 0.1 about its calibration, prior kept: a calibration made
+without the effect may have absorbed part of it), the other nuisances from
+:func:`compare.calibrate`; a 90 % profile interval (Delta chi^2 = 2.71 x overdispersion),
+widened to at least +/- 1.645 jackknife standard errors of the leave-one-point-out
+estimates. For candidates that pass, a rung is added at the fitted theta (an engine run per
+point) and theta refitted (:func:`refine_candidate`).
 Selection: BIC = chi^2 + k ln n (Schwarz 1978), Delta BIC >= 6 "strong" (Kass & Raftery
 1995; Mangan et al. 2017), plus leave-one-operating-point-out validation (the fit on the
 other training points must improve the left-out one).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -182,44 +186,92 @@ def screen(located_cells: set) -> list:
     return out
 
 
+#: template ladder: engine runs at these multiples of the catalogue's reference value
+LADDER = (0.5, 1.0, 2.0)
+
+
 def _tref(p: PointData, eid: str) -> float:
+    """Largest-magnitude rung of the template ladder (the reference value of the fit)."""
     return p.template_ref.get(eid, effect(eid).ref)
+
+
+def change(p: PointData, eid: str, theta: float) -> np.ndarray:
+    """Complex cell change of candidate ``eid`` at ``theta`` at point ``p``: piecewise-linear
+    in theta through the template ladder (0 at theta = 0), extended linearly beyond its
+    ends (the first segment through 0 for the other sign)."""
+    rungs = p.templates[eid]
+    if theta == 0.0:
+        return np.zeros_like(p.nom)
+    th = np.array([0.0] + [r[0] for r in rungs])
+    cs = [np.zeros_like(p.nom)] + [r[1] for r in rungs]
+    if theta * th[-1] < 0 or abs(theta) <= abs(th[1]):  # other sign, or inside the first segment
+        return (theta / th[1]) * cs[1]
+    for k in range(1, len(th) - 1):
+        if abs(theta) <= abs(th[k + 1]):
+            w = (theta - th[k]) / (th[k + 1] - th[k])
+            return cs[k] + w * (cs[k + 1] - cs[k])
+    w = (theta - th[-2]) / (th[-1] - th[-2])
+    return cs[-2] + w * (cs[-1] - cs[-2])
+
+
+def _template_run(p: PointData, eid: str, theta: float, cache_dir) -> np.ndarray:
+    from .compare import _sim_features, _vector
+
+    try:
+        spec = effect(eid).spec_at(p.spec, theta)
+        ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
+    except ValueError:  # the value leaves the engine's valid parameter range (e.g. a clearance < 0)
+        return None
+    if ch["_status"] != "ok":
+        return None
+    fs = _sim_features(ch, p.spec.geometry.n_balls)
+    ref = _vector(fs, p.cells)
+    drift = abs(fs.meta["cage_speed_mean"] - float(np.mean(p.sim_channels["cage_speed"]))) * p.window
+    if drift > PHASE_DRIFT_MAX:
+        return magnitude_change(p.nom, p.nom, ref, p.is_order)
+    return ref - p.nom
 
 
 def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None,
                       theta_ref: float | None = None) -> None:
-    """One engine run per point at theta_ref (default: the catalogue's); stores
-    T = c(theta_ref) - c_nom in ``p.templates`` and theta_ref in ``p.template_ref``. With an
-    explicit ``theta_ref`` an existing template is replaced (secant refinement)."""
-    from .compare import _sim_features, _vector
-
+    """Template ladder per point: engine runs at LADDER x the catalogue's reference value
+    (inside the bounds), each stored as (theta, c(theta) - c_nom) in ``p.templates[eid]``
+    (sorted by |theta|). With ``theta_ref`` one rung is added there (secant refinement),
+    unless a rung lies within 10 % of it."""
     e = effect(eid)
-    tr = e.ref if theta_ref is None else float(theta_ref)
+    lo, hi = e.bounds
     for p in points:
-        if eid in p.templates and theta_ref is None:
-            continue
-        if progress:
-            progress(f"  template {eid} at {p.label}")
-        p.template_ref[eid] = tr
-        ch = simulate_channels(e.spec_at(p.spec, tr), p.op, p.window, STARTUP, cache_dir=cache_dir)
-        fs = _sim_features(ch, p.spec.geometry.n_balls)
-        if ch["_status"] != "ok":
-            p.templates[eid] = np.zeros_like(p.nom)
-            continue
-        ref = _vector(fs, p.cells)
-        drift = abs(fs.meta["cage_speed_mean"] - float(np.mean(p.sim_channels["cage_speed"]))) * p.window
-        if drift > PHASE_DRIFT_MAX:
-            p.templates[eid] = magnitude_change(p.nom, p.nom, ref, p.is_order)
+        if theta_ref is None:
+            if eid in p.templates:
+                continue
+            values = sorted({min(max(f * e.ref, lo), hi) for f in LADDER} - {0.0}, key=abs)
+            rungs = []
         else:
-            p.templates[eid] = ref - p.nom
+            rungs = list(p.templates.get(eid, []))
+            if theta_ref == 0.0 or any(abs(theta_ref - r[0]) <= 0.1 * abs(r[0]) for r in rungs):
+                continue
+            values = [float(theta_ref)]
+        for th in values:
+            if progress:
+                progress(f"  template {eid} at {p.label}, theta {th:.3g}")
+            t = _template_run(p, eid, th, cache_dir)
+            if t is not None:  # a run that cannot be made (invalid spec, engine stopped) is no rung
+                rungs.append((float(th), t))
+        if not rungs:
+            rungs = [(float(e.ref), np.zeros_like(p.nom))]
+        rungs.sort(key=lambda r: abs(r[0]))
+        p.templates[eid] = rungs
+        p.template_ref[eid] = rungs[-1][0]
 
 
 def _chi2(points, cal, eid, theta, roles=("train",), cells: set | None = None) -> float:
+    """Sum of cell_z^2 over the scored cells of the points with ``roles`` (candidate ``eid``
+    at ``theta``; None or 0: the calibrated nominal model)."""
     s = 0.0
     for p in points:
         if p.role not in roles:
             continue
-        ex = None if (eid is None or theta == 0.0) else (theta / _tref(p, eid)) * p.templates[eid]
+        ex = None if (eid is None or theta == 0.0) else change(p, eid, theta)
         z = cell_z(p, predict(p, cal, ex))
         m = scored_mask(p)
         if cells is not None:
@@ -238,15 +290,35 @@ def _chi2_point(p, cal, eid, theta) -> float:
     return _chi2([p], cal, eid, theta, roles=(p.role,))
 
 
+#: traction.scale offsets re-profiled with every candidate value (the calibration was made
+#: without the effect and may have absorbed part of it; diagnosis.md: calibration must not
+#: absorb the effect). The Gaussian prior of the calibration is kept, so at theta = 0 the
+#: profile equals the calibrated nominal chi^2.
+TRACTION_PROFILE = np.linspace(-0.10, 0.10, 9)
+
+
+def _chi2_profiled(points, cal, eid, theta, roles=("train",)) -> float:
+    """chi^2 at theta minimised over traction.scale near its calibrated value (prior included)."""
+    from .compare import TRACTION_BOUNDS, TRACTION_PRIOR_SD
+
+    best = math.inf
+    prior0 = ((cal.traction_scale - 1.0) / TRACTION_PRIOR_SD) ** 2
+    for d in TRACTION_PROFILE:
+        ts = min(max(cal.traction_scale + d, TRACTION_BOUNDS[0]), TRACTION_BOUNDS[1])
+        c = dataclasses.replace(cal, traction_scale=float(ts))
+        best = min(best, _chi2(points, c, eid, theta, roles) + ((ts - 1.0) / TRACTION_PRIOR_SD) ** 2 - prior0)
+    return best
+
+
 def _profile(points, cal, eid, roles=("train",)):
     e = effect(eid)
     lo, hi = e.bounds
     grid = np.unique(np.concatenate([np.linspace(lo, hi, 61), [0.0]]))
-    c = np.array([_chi2(points, cal, eid, th, roles) for th in grid])
+    c = np.array([_chi2_profiled(points, cal, eid, th, roles) for th in grid])
     k = int(np.argmin(c))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
     fine = np.linspace(a, b, 21)
-    cf = np.array([_chi2(points, cal, eid, th, roles) for th in fine])
+    cf = np.array([_chi2_profiled(points, cal, eid, th, roles) for th in fine])
     grid = np.concatenate([grid, fine])
     c = np.concatenate([c, cf])
     o = np.argsort(grid)
@@ -335,8 +407,8 @@ def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", loca
     """Secant refinement of a linearised template: rerun the engine at the fitted theta (one
     run per point), refit; at most ``iterations`` times, while theta moves by > 10 %."""
     for _ in range(iterations):
-        ref = _tref(points[0], fit.id)
-        if fit.theta == 0.0 or abs(fit.theta - ref) <= 0.1 * abs(ref):
+        rungs = [r[0] for r in points[0].templates[fit.id]]
+        if fit.theta == 0.0 or any(abs(fit.theta - r) <= 0.1 * abs(r) for r in rungs):
             break
         compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=fit.theta)
         fit = fit_candidate(points, cal, fit.id, fit.signature_hits, located)
@@ -346,7 +418,7 @@ def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", loca
 def extra_for(points: list[PointData], eid: str, theta: float) -> dict:
     """label -> complex cell change of the fitted effect."""
     e = effect(eid)
-    return {p.label: (theta / _tref(p, e.id)) * p.templates[eid] for p in points}
+    return {p.label: change(p, e.id, theta) for p in points}
 
 
 @dataclass
@@ -365,8 +437,8 @@ def _separating(points, cal, a: Fit, b: Fit) -> str:
     ea, eb = effect(a.id), effect(b.id)
     best = (0.0, None, None)
     for p in points:
-        pa = predict(p, cal, (a.theta / _tref(p, a.id)) * p.templates[a.id])
-        pb = predict(p, cal, (b.theta / _tref(p, b.id)) * p.templates[b.id])
+        pa = predict(p, cal, change(p, a.id, a.theta))
+        pb = predict(p, cal, change(p, b.id, b.theta))
         den = np.hypot(p.sig_meas, p.sig_form) + 1e-300
         d = np.abs(pa - pb) / den
         d[~scored_mask(p)] = 0
