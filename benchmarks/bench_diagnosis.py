@@ -9,19 +9,23 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-14, engine of commit 220f5f5 + working tree; ``--controls 60
---control-seed 5000``; 84 cases, 972 s; the verdict rules were last changed after a first
-run with controls 1024-1051, so these 60 controls are fresh):
+Last full run (2026-12-14, commit 4a83e88; ``--controls 60 --control-seed 5000 --workers 2``,
+84 cases in 717 s on the study runner, two local workers, engine runs cached):
 
-    locate 8/21, top-1 8/21 (every named answer was right), top-3 8/21,
-    parameter within 20 % 3/8, interval coverage 2/8, false discoveries 1/60 controls,
-    out-of-catalogue answered "unexplained" 2/2, held-out NRMSE gain in the located cells
-    median 0.80 (>= 30 % in 7/8), no held-out channel worse by > 5 % in 3/8.
-    Named: race_defect 2/2, raceway_waviness 2/2, land_damping 2/2, thermal_contraction 2/2;
-    answered "none": cage_imbalance, pocket_wear, gas_drag, traction_change,
-    ball_diameter_variation, gravity (2/2 each), misalignment 1/1 (one case skipped: the
-    truth run diverged). C2 (effect <= 0.5 x form error) failed in every effect case at
-    these severities, so no case met all of C1-C4.
+    locate 13/21, top-1 11/21 (every named answer was right), top-3 11/21 (C4 cases; over
+    all 22 effect cases 13/22 and 11/22), parameter within 20 % 6/11, interval coverage 7/11,
+    false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2, the one
+    case failing C4 answered "none"; held-out NRMSE gain in the located cells median 0.78
+    (>= 30 % in 8/10), no held-out channel worse by > 5 % in 8/11.
+    Named: race_defect, raceway_waviness, land_damping, thermal_contraction, gas_drag (2/2
+    each), misalignment 1/2; answered "none": pocket_wear, traction_change,
+    ball_diameter_variation, gravity (2/2 each), cage_imbalance 1/1 detectable.
+    C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no case
+    meets all of C1-C4.
+
+C4 is the feature-space oracle with the model-form allowance and a chaos-null run (see
+bearing_model.diagnosis.benchmark); the noise-only oracle of earlier runs is recorded as
+``C4_noise_only``.
 """
 from __future__ import annotations
 

@@ -11,10 +11,12 @@ module              responsibility
                     frames (measured cage speed), with their noise levels
 ``simcache``        engine runs as recorded channels (accel proxy a = -F/m_h), on-disk cache
 ``compare``         nominal + form-ensemble runs per point; calibration of gains, offsets,
-                    traction.scale on training points; runout nuisance; per-cell z
+                    traction.scale and the radial clearance (through the mean cage speed)
+                    on training points; runout nuisance; per-cell z
 ``locate``          p-value per cell, Benjamini-Hochberg FDR, heat map, before/after spectra
-``catalogue``       the 11 candidate effects mapped onto the engine; screening, template fit,
-                    BIC + leave-one-point-out selection; verdict
+``catalogue``       the 11 candidate effects mapped onto the engine; screening, template-
+                    ladder fit (traction re-profiled), BIC + leave-one-point-out selection;
+                    verdict
 ``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
                     shaped library of the synchronously averaged residual (a fitted term,
                     not a named effect)
@@ -39,8 +41,10 @@ Quick use::
     v["verdict"], v["effect"], v["parameter"]
 
 Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
-0.02 s + window 0.08 s), plus one run per screened candidate; all cached on disk
-(:mod:`.simcache`), so a second recording set at the same points costs little.
+0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder) and
+one per refinement; all cached on disk (:mod:`.simcache`), so a second recording set at the
+same points costs little (a 6-point set: 50-75 s with a cold cache for the candidates,
+5-20 s warm).
 """
 from .pipeline import diagnose
 

@@ -119,6 +119,9 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
     c = res["calibration"]
     L += ["", "## Calibration (training points only)", "",
           f"- traction.scale = {c['traction.scale']:.3f} (bounds {c['bounds']['traction.scale']})",
+          f"- radial clearance change = {100 * c.get('radial_clearance_change', 0.0):+.1f} % (bounds "
+          f"{[f'{100 * x:+.0f} %' for x in c['bounds'].get('radial_clearance_change', (0, 0))]}, fitted to the mean "
+          f"cage speed)",
           f"- gains: {', '.join(f'{k} {v:.3f}' for k, v in c['gains'].items()) or 'none'} (bounds {c['bounds']['gain']})",
           f"- offsets [m]: {', '.join(f'{k} {v:.3g}' for k, v in c['offsets_m'].items()) or 'none'}",
           f"- delay: {c['delay']}; probe runout: {c['probe_runout']}",
