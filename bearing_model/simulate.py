@@ -309,6 +309,26 @@ _RING_NAMES = ("x", "y", "z", "theta_y", "theta_z")
 _HEADER = 20  # t, h, omega, Fa, Fr, Mz, t_ref, pos5, vel5, n_buf, head, mode
 
 
+_IMP_POS = ("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")
+_IMP_VEL = ("imp_vx", "imp_vy", "imp_vz", "imp_wy", "imp_wz")
+_REACTION_KEYS = [S.D[n] for n in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")]
+
+
+def _central_stiffness(reaction, base: np.ndarray, step: float) -> np.ndarray:
+    """-d reaction / d ring position (5 x 5) by central differences about ``base``; steps
+    ``step`` [m] for the translations and ``10 step`` [rad] for the tilts."""
+    steps = np.array([step, step, step, step * 10, step * 10])
+    K = np.zeros((5, 5))
+    for k in range(5):
+        f = []
+        for sgn in (1.0, -1.0):
+            pos = base.copy()
+            pos[k] += sgn * steps[k]
+            f.append(np.asarray(reaction(pos), dtype=float))
+        K[:, k] = -(f[0] - f[1]) / (2.0 * steps[k])
+    return K
+
+
 class Simulator:
     """A bearing that can be advanced in time, for co-simulation and long runs.
 
@@ -528,29 +548,22 @@ class Simulator:
         if self.y is None:
             raise ValueError("contact_stiffness: the simulator is not initialized (call initialize())")
         m, r0 = self.model, S.ring0(self.z)
-        names = ("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")
         P = m.P.copy()
         P[S.P["t_ref"]] = self.t
         base = self.y[r0:r0 + 5].copy()
         if self.mode == "displacement":  # the kernel reads the imposed position from P at t_ref
-            base = np.array([m.P[S.P[n]] for n in names]) + np.array(
-                [m.P[S.P[n]] for n in ("imp_vx", "imp_vy", "imp_vz", "imp_wy", "imp_wz")]) * (self.t - m.P[S.P["t_ref"]])
-        steps = np.array([step, step, step, step * 10, step * 10])
-        keys = [S.D[n] for n in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")]
-        K = np.zeros((5, 5))
-        for k in range(5):
-            f = []
-            for sgn in (1.0, -1.0):
-                pos = base.copy()
-                pos[k] += sgn * steps[k]
-                y = self.y.copy()
-                y[r0:r0 + 5] = pos
-                for kk, name in enumerate(names):
-                    P[S.P[name]] = pos[kk]
-                d, _ = diagnostics(self.t, y, P, m.BP, m.GN, m.GW, m.TL, self._nd)
-                f.append(d[keys])
-            K[:, k] = -(f[0] - f[1]) / (2.0 * steps[k])
-        return K
+            base = np.array([m.P[S.P[n]] for n in _IMP_POS]) + np.array(
+                [m.P[S.P[n]] for n in _IMP_VEL]) * (self.t - m.P[S.P["t_ref"]])
+
+        def reaction(pos):
+            y = self.y.copy()
+            y[r0:r0 + 5] = pos
+            for kk, name in enumerate(_IMP_POS):
+                P[S.P[name]] = pos[kk]
+            d, _ = diagnostics(self.t, y, P, m.BP, m.GN, m.GW, m.TL, self._nd)
+            return d[_REACTION_KEYS]
+
+        return _central_stiffness(reaction, base, step)
 
     def stiffness(self, step: float = 1e-6) -> np.ndarray:
         """Quasi-static stiffness -d(reaction)/d(ring position), 5 x 5 [N/m, N/rad, N m/m, N m/rad],
@@ -560,22 +573,16 @@ class Simulator:
         base = self.y[r0:r0 + 5].copy() if self.y is not None else self.equilibrium_ring_position()
         m = assemble(self.spec, dataclasses.replace(self.op, shaft_speed=float(self.P[S.P["omega_i"]])),
                      "displacement")
-        steps = np.array([step, step, step, step * 10, step * 10])
-        K = np.zeros((5, 5))
-        for k in range(5):
-            f = []
-            for sgn in (1.0, -1.0):
-                pos = base.copy()
-                pos[k] += sgn * steps[k]
-                y, _ = static_start(m, "displacement", pos)
-                # the kernel reads the imposed ring position from P
-                for kk, name in enumerate(("imp_x", "imp_y", "imp_z", "imp_ty", "imp_tz")):
-                    m.P[S.P[name]] = pos[kk]
-                m.P[S.P["t_ref"]] = 0.0
-                d, _ = diagnostics(0.0, y, m.P, m.BP, m.GN, m.GW, m.TL, self._nd)
-                f.append(np.array([d[S.D[n]] for n in ("ring_Fx", "ring_Fy", "ring_Fz", "ring_My", "ring_Mz")]))
-            K[:, k] = -(f[0] - f[1]) / (2.0 * steps[k])
-        return K
+
+        def reaction(pos):
+            y, _ = static_start(m, "displacement", pos)
+            for kk, name in enumerate(_IMP_POS):  # the kernel reads the imposed ring position from P
+                m.P[S.P[name]] = pos[kk]
+            m.P[S.P["t_ref"]] = 0.0
+            d, _ = diagnostics(0.0, y, m.P, m.BP, m.GN, m.GW, m.TL, self._nd)
+            return d[_REACTION_KEYS]
+
+        return _central_stiffness(reaction, base, step)
 
     def outputs(self) -> dict[str, float]:
         """Instantaneous scalar outputs at the current time (SI)."""
