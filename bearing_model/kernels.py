@@ -148,12 +148,7 @@ def _race_contact(
     ddot = (vbx - vrx) * nx + (vby - vry) * ny + (vbz - vrz) * nz
     sq = math.sqrt(delta)
     Qe = K * delta * sq
-    c = 2.0 * zeta * math.sqrt(1.5 * K * sq * mb)
-    Qd = c * ddot
-    Q = Qe + Qd
-    if Q < 0.0:
-        Q = 0.0
-        Qd = -Qe
+    Q, Qd = _damped_normal(Qe, 2.0 * zeta * math.sqrt(1.5 * K * sq * mb), ddot)
     # normal force on the ball: -Q n at the contact centre
     fbx = -Q * nx
     fby = -Q * ny
@@ -283,6 +278,19 @@ def _race_contact(
     out[4] += mby
     out[5] += mbz
     return Q, delta, diss, pe, slip_sum
+
+
+@njit(cache=True, inline="always")
+def _damped_normal(Fe, cdamp, ddot):
+    """Normal force of a damped one-sided contact: the elastic part ``Fe`` plus the damping
+    ``cdamp * ddot`` (``ddot`` the approach rate), held at zero when the sum would pull (a
+    contact cannot). Returns (F, Fd), Fd the damping part actually applied (-Fe when held),
+    which the power balance needs. [N]"""
+    Fd = cdamp * ddot
+    F = Fe + Fd
+    if F < 0.0:
+        return 0.0, -Fe
+    return F, Fd
 
 
 @njit(cache=True, inline="always")
@@ -537,12 +545,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
             sq = math.sqrt(dp)
             Qe = P[S.P_K_P] * dp * sq
             m_eff = mb * P[S.P_M_C] / (mb + P[S.P_M_C])
-            cdamp = 2.0 * P[S.P_ZETA_POCKET] * math.sqrt(1.5 * P[S.P_K_P] * sq * m_eff)
-            Qd = cdamp * ddot
-            Qp = Qe + Qd
-            if Qp < 0.0:
-                Qp = 0.0
-                Qd = -Qe
+            Qp, Qd = _damped_normal(Qe, 2.0 * P[S.P_ZETA_POCKET] * math.sqrt(1.5 * P[S.P_K_P] * sq * m_eff), ddot)
             diss += Qd * ddot
             pe += 0.4 * P[S.P_K_P] * dp * dp * sq
             # tangential slip and friction on the ball
@@ -632,12 +635,7 @@ def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
         ddot = ry * ny + rz * nz  # rate of increase of the eccentricity
         kl = P[S.P_K_LAND]
         Fe = kl * dl
-        cdl = 2.0 * P[S.P_ZETA_LAND] * math.sqrt(kl * mc)
-        Fd = cdl * ddot
-        Fl = Fe + Fd
-        if Fl < 0.0:
-            Fl = 0.0
-            Fd = -Fe
+        Fl, Fd = _damped_normal(Fe, 2.0 * P[S.P_ZETA_LAND] * math.sqrt(kl * mc), ddot)
         diss += Fd * ddot
         pe += 0.5 * kl * dl * dl
         rn = ry * ny + rz * nz
