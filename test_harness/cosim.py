@@ -109,7 +109,7 @@ def _exported_stiffness(s: Slave) -> np.ndarray | None:
 class FmuBearing:
     """A bearing FMU instance (mode 0) behind the master's small bearing interface."""
 
-    def __init__(self, model: Model, name: str, rotor: Rotor, exported_stiffness: bool, window: float | None = None):
+    def __init__(self, model: Model, name: str, rotor: Rotor, window: float | None = None):
         self.name = name
         self.s = Slave(model, f"bearing_{name}")
         extra = {} if window is None else {"stability.window": window}
@@ -151,7 +151,7 @@ class FmuBearing:
 class LibraryBearing:
     """The same bearing stepped through bearing_model directly (the benchmark's reference path)."""
 
-    def __init__(self, model, name: str, rotor: Rotor, exported_stiffness: bool, window: float | None = None):
+    def __init__(self, model, name: str, rotor: Rotor, window: float | None = None):
         from bearing_model import BearingSpec, OperatingPoint
         from bearing_model.simulate import SimulationSettings, Simulator
 
@@ -229,8 +229,7 @@ def run(model: Model, rotor: Rotor = Rotor(), step: float = 2e-5, duration: floa
     if coupling not in ("plain", "stiffness"):
         raise ValueError(f"coupling = {coupling!r}; allowed 'plain' or 'stiffness'")
     t_wall = time.perf_counter()
-    exported = bool(coupling == "stiffness" and use_exported_stiffness)
-    bearings = {name: backend(model, name, rotor, exported, window) for name in ("A", "B")}
+    bearings = {name: backend(model, name, rotor, window) for name in ("A", "B")}
 
     q, v = np.zeros(3), np.zeros(3)
     Ks = {}
