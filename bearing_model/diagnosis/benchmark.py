@@ -42,7 +42,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -157,16 +157,16 @@ def _rms(x):
 NULL_PERTURBATION = 1e-6
 
 
-def _oracle_snr(folder, runs, cache_dir) -> tuple[float, dict]:
-    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2) and the per-point contributions."""
+def _oracle_snr(folder, runs, feats, cache_dir) -> tuple[float, dict, float]:
+    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2), the per-point contributions
+    and the z of the excess over chaos. ``feats``: per point the features (with, without the
+    effect) of the noise-free truth runs."""
     from .compare import MASKED_CELLS, prepare_points
     from .recording import read_recording_set
 
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir)
     total, per, chaos_var = 0.0, {}, 0.0
-    for p, (op, w, wo, nom, null) in zip(points, runs):
-        fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
-        fo = extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
+    for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"])
         acc = 0.0
         for i, cell in enumerate(p.cells):
@@ -225,7 +225,6 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     # sqrt(sum_k (|c_k,with| - |c_k,without|)^2 / 2 + dDC^2). Where the cage whirl is chaotic
     # a perturbation shifts the whirl phase and the literal sample-by-sample RMS(with -
     # without) measures that drift rather than the effect; both are recorded (C1 / C1_raw).
-    fs_ = 1.0 / OUTPUT_INTERVAL
     sync = {}
     feats = []
 
@@ -328,7 +327,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     rec["z_oracle_noise_only"] = float(math.sqrt(zor))
     rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
     if case.effect is not None:
-        snr, per, z_excess = _oracle_snr(folder, runs, cache_dir)
+        snr, per, z_excess = _oracle_snr(folder, runs, feats, cache_dir)
         rec["z_oracle"] = snr
         rec["z_oracle_per_point"] = per
         rec["z_excess_over_chaos"] = z_excess
