@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import effect
-from .locate import cell_name, plot_heatmap, plot_spectra
+from .locate import plot_heatmap, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
 
 __all__ = ["write_report"]
