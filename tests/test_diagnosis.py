@@ -285,3 +285,36 @@ def test_template_ladder_is_piecewise_linear_in_theta():
     for th, want in ((1.0, c1), (2.0, c2), (4.0, c3), (0.5, 0.5 * c1), (1.5, 0.5 * (c1 + c2)),
                      (3.0, 0.5 * (c2 + c3)), (6.0, c3 + (c3 - c2)), (-1.0, -c1)):
         np.testing.assert_allclose(change(p, "e", th), want, err_msg=str(th))
+
+
+def test_cache_survives_a_concurrent_writer_of_the_same_run(tmp_path, monkeypatch):
+    """Two benchmark workers that compute the same engine run at once: the one that renames
+    second must not find its temporary file renamed away by the first (a case failed with
+    FileNotFoundError that way). The second writer is simulated deterministically inside the
+    first one's save."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis import simcache
+    from bearing_model.parameters import OperatingPoint
+
+    n = 50
+    series = {k: np.linspace(0.0, 1.0, n) for k in ("cage_y", "cage_z", "cage_speed", "shaft_speed",
+                                                   "friction_torque", "ring_Fy", "ring_Fz")}
+    fake = SimpleNamespace(t=np.linspace(0.0, 0.04, n), series=series, status="ok")
+    monkeypatch.setattr(simcache, "simulate", lambda *a, **k: fake)
+    real_savez = np.savez
+    calls = []
+
+    def savez_then_other_writer(file, **arrays):
+        real_savez(file, **arrays)
+        if not calls:  # the other writer computes, saves and renames the same key meanwhile
+            calls.append(file)
+            simcache.simulate_channels(BearingSpec(), op, 0.02, cache_dir=tmp_path)
+
+    monkeypatch.setattr(simcache.np, "savez", savez_then_other_writer)
+    op = OperatingPoint.from_rpm(10000, 1000, 800)
+    out = simcache.simulate_channels(BearingSpec(), op, 0.02, cache_dir=tmp_path)
+    assert calls, "the concurrent writer was not exercised"
+    assert out["_status"] == "ok"
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert len(files) == 1 and files[0].endswith(".npz") and ".tmp." not in files[0], files

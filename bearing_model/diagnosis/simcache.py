@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +99,9 @@ def simulate_channels(spec: BearingSpec, op: OperatingPoint, window: float, star
     out["temperature"] = np.full(t.size, spec.environment.temperature)
     out["_status"] = np.array(r.status)
     cache.mkdir(parents=True, exist_ok=True)
-    tmp = cache / f"{key}.tmp.npz"
+    # a temporary name of this writer's own: two processes that compute the same run at once
+    # (benchmark workers sharing templates) must not rename each other's file away
+    tmp = cache / f"{key}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp.npz"
     np.savez(tmp, **out)
     os.replace(tmp, f)
     out["_status"] = str(r.status)
