@@ -120,6 +120,9 @@ class PointData:
     J_traction: np.ndarray
     sig_form: np.ndarray
     J_radial: np.ndarray | None = None  #: d(cell)/d(relative radial clearance), mean cage speed only
+    #: form-ensemble member -> its (magnitude-domain) departure from the nominal per cell; the
+    #: coherent directions of the model-form covariance (:mod:`.signature`)
+    form_dirs: dict = field(default_factory=dict)
     role: str = "train"
     meas_features: FeatureSet | None = None
     sim_channels: dict | None = None
@@ -185,9 +188,22 @@ def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[F
     return fs, warn
 
 
-def prepare_points(runs: list[Run], cache_dir=None, progress=None) -> tuple[list[PointData], list[str]]:
-    """Simulate the nominal model and its form ensemble at every run's operating point."""
+def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int | None = None
+                   ) -> tuple[list[PointData], list[str]]:
+    """Simulate the nominal model and its form ensemble at every run's operating point
+    (on ``workers`` processes when more than one, :func:`.simcache.prefetch`)."""
     points, warns = [], []
+    if workers and workers > 1:
+        from .simcache import prefetch
+
+        jobs = []
+        for run in runs:
+            spec, op = spec_for_run(run), operating_point_for_run(run)
+            window = min(MAX_WINDOW, float(run.t[-1] - run.t[0]))
+            jobs += [(spec, op, window)] + [(resolve(spec, ch), op, window) for _, ch in ENSEMBLE]
+        if progress:
+            progress(f"nominal and form-ensemble runs on {workers} processes")
+        prefetch(jobs, cache_dir, workers)
     for i, run in enumerate(runs):
         spec = spec_for_run(run)
         op = operating_point_for_run(run)
@@ -238,7 +254,8 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None) -> tuple[list
         pd = PointData(run=run, spec=spec, op=op, label=point_label(op), window=window, cells=cells,
                        is_order=is_order, meas=_vector(measf, cells),
                        sig_meas=np.array([measf.sigma[c] for c in cells]), nom=nom, J_traction=J,
-                       sig_form=sig_form, J_radial=J_radial, meas_features=measf, sim_channels=ch)
+                       sig_form=sig_form, J_radial=J_radial, meas_features=measf, sim_channels=ch,
+                       form_dirs={n: d for n, d in zip(names, dev)})
         points.append(pd)
     return points, warns
 

@@ -1,0 +1,460 @@
+"""Whole-signature test of a candidate with a correlated model-form covariance.
+
+Cell by cell (:mod:`.locate`) an effect whose evidence is spread over hundreds of cells of
+2-3 sigma each is never found: Benjamini-Hochberg over ~1500 cells asks for ~4.3 sigma in
+one cell. Summing the evidence along the candidate's template needs a covariance of the
+residuals that is right *along the template*, and the per-cell model-form allowance is not:
+the model-form error of a real bearing (clearances, traction integration, traction level,
+sensor gains) is one coherent departure shared by all cells and all operating points, and it
+projects onto a template coherently.
+
+Here the residual covariance over all scored cells of the training points is
+
+    C = diag(v) + U U^T                                           (Kennedy & O'Hagan 2001)
+
+* ``v``: the per-cell variance of :func:`.compare.cell_z` (measurement noise + the per-cell
+  model-form allowance, which holds the chaotic part of the whirl: a fresh realisation of it
+  in every cell);
+* ``U``: one column per coherent departure, the same coefficient at every point:
+  every form-ensemble member (its departure from the nominal, i.e. a standard deviation of
+  one such member), ``traction.scale`` +/- its prior sd, the radial clearance +/- its prior
+  sd, a gain error of ``GAIN_SD`` per gain-calibrated channel, the probe offsets (the
+  calibration spends them), and a first-order sensor roll-off
+  (``ROLL_OFF_HZ``, the sensor bandwidth is not in the recording format).
+
+The statistic of candidate e is the drop of the generalised chi^2,
+Delta_e = Q(r) - min_theta Q(r - T_e(theta)), Q(x) = x^T C^-1 x (Woodbury; U has a few
+dozen columns), with T_e the template ladder of :mod:`.catalogue`. Under "model + noise +
+form error" Delta_e is a (half) chi^2_1; it is divided by the overdispersion
+phi = max(1, Q(r) / N) so that a covariance that is too small everywhere does not make
+evidence. A candidate passes at ``p < ALPHA / n_candidates`` (Bonferroni).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRIOR_SD, Calibration, PointData,
+                      measured, predict, scored_mask)
+
+__all__ = ["GroupTest", "NullModel", "covariance_factors", "group_test", "null_replicates", "fit_null",
+           "signature_pvalues"]
+
+GAIN_SD = 0.03  #: residual sensor-gain uncertainty after the calibration [-]
+ROLL_OFF_HZ = 8000.0  #: first-order sensor roll-off of one standard deviation [Hz]
+ALPHA = 0.01
+
+
+def _residual(p: PointData, pred: np.ndarray):
+    m = measured(p)
+    s = p.sig_meas
+    mdeb = np.where(p.is_order, np.sqrt(np.maximum(m * m - s * s, 0.0)), m)
+    var = np.where(p.is_order, 0.5 * s * s + p.sig_form ** 2, s * s + p.sig_form ** 2)
+    return mdeb - pred, np.maximum(var, 1e-300)
+
+
+def _cell_freq(p: PointData) -> np.ndarray:
+    """Frequency [Hz] of every cell (order x frame speed; band centre; 0 for DC)."""
+    wc = float(np.mean(p.sim_channels["cage_speed"])) / (2 * math.pi)
+    ws = p.op.shaft_speed / (2 * math.pi)
+    f = np.zeros(len(p.cells))
+    for i, (ch, fr, o) in enumerate(p.cells):
+        if isinstance(o, (int, np.integer)):
+            f[i] = abs(int(o)) * (wc if fr == "cage" else ws)
+        elif isinstance(o, str) and o.startswith("band:"):
+            lo, hi = (float(x) for x in o[5:-2].split("-"))
+            f[i] = 0.5 * (lo + hi)
+        elif o == "fwd1":
+            f[i] = wc
+    return f
+
+
+def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool = True):
+    """Residual r, diagonal variance v and coherent directions U (columns) over the scored
+    cells of ``points`` (stacked), and the per-point slices."""
+    rs, vs, sl = [], [], []
+    cols: dict = {}
+    n0 = 0
+    for p in points:
+        mask = scored_mask(p)
+        pred = predict(p, cal)
+        r, v = _residual(p, pred)
+        rs.append(r[mask])
+        vs.append(v[mask])
+        n = int(mask.sum())
+        sl.append(slice(n0, n0 + n))
+
+        def put(name, vec):
+            cols.setdefault(name, []).append((len(rs) - 1, vec[mask]))
+
+        g = np.array([cal.gains.get(c[0], cal.gains.get("cage_y" if c[0] == "cage_orbit" else "", 1.0))
+                      for c in p.cells])
+        for name, d in p.form_dirs.items():
+            put("form:" + name, g * d)
+        for name, dc in (("traction", {"traction_scale": cal.traction_scale + TRACTION_PRIOR_SD}),
+                         ("radial", {"radial_change": cal.radial_change + RADIAL_PRIOR_SD})):
+            import dataclasses
+
+            put(name, predict(p, dataclasses.replace(cal, **dc)) - pred)
+        ac = np.array([c[2] != "DC" for c in p.cells])
+        for ch in GAIN_CHANNELS:
+            sel = np.array([(c[0] == ch or (ch == "cage_y" and c[0] == "cage_orbit")) for c in p.cells]) & ac
+            if sel.any():
+                put("gain:" + ch, np.where(sel, GAIN_SD * pred, 0.0))
+        for ch in ("cage_y", "cage_z"):
+            sel = np.array([c == (ch, "stationary", "DC") for c in p.cells])
+            if sel.any():
+                put("offset:" + ch, np.where(sel, OFFSET_BOUND, 0.0))
+        if roll_off:
+            f = _cell_freq(p)
+            acc = np.array([c[0].startswith("outer_ring_accel") or c[0] == "friction_torque" for c in p.cells]) & ac
+            h = 1.0 / np.sqrt(1.0 + (f / ROLL_OFF_HZ) ** 2) - 1.0
+            put("roll_off", np.where(acc, h * pred, 0.0))
+        n0 += n
+    r = np.concatenate(rs)
+    v = np.concatenate(vs)
+    U = np.zeros((r.size, len(cols)))
+    for j, (name, parts) in enumerate(cols.items()):
+        for k, vec in parts:
+            U[sl[k], j] = vec
+    return r, v, U, list(cols), sl
+
+
+class _Gls:
+    """Q(x) = x^T (diag(v) + U U^T)^-1 x by Woodbury."""
+
+    def __init__(self, v, U):
+        self.w = 1.0 / v
+        self.U = U
+        M = np.eye(U.shape[1]) + U.T @ (self.w[:, None] * U)
+        self.Minv = np.linalg.inv(M)
+
+    def solve(self, x):
+        """C^-1 x."""
+        wx = self.w * x
+        return wx - self.w * (self.U @ (self.Minv @ (self.U.T @ wx)))
+
+    def q(self, x):
+        return float(x @ self.solve(x))
+
+
+@dataclass
+class GroupTest:
+    """Result of :func:`group_test` for one candidate."""
+
+    id: str
+    theta: float
+    delta: float      #: Q(r) - min Q(r - T), divided by phi
+    p: float          #: nominal p-value (half chi^2_1); see :func:`signature_pvalues` for the calibrated one
+    phi: float
+    n: int
+    grid: np.ndarray | None = None     #: theta grid of the profile
+    q: np.ndarray | None = None        #: Q(r - T(theta)) / phi on the grid
+    contrib: np.ndarray | None = None  #: per-cell share of Delta at the fitted theta (stacked cells)
+    cells: list | None = None          #: (point label, cell) of the stacked cells
+
+
+def _template(points, cal, eid, th):
+    from .catalogue import change
+
+    return np.concatenate([(predict(p, cal, change(p, eid, th)) - predict(p, cal))[scored_mask(p)] for p in points])
+
+
+def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool = True,
+               roles=("train",), n_grid: int = 41) -> list:
+    """Whole-signature test of every candidate in ``eids`` on the points with ``roles``
+    (module doc). The templates must have been computed (:func:`.catalogue.compute_templates`)."""
+    from .catalogue import effect
+
+    use = [p for p in points if p.role in roles]
+    r, v, U, names, sl = covariance_factors(use, cal, roll_off)
+    G = _Gls(v, U)
+    q0 = G.q(r)
+    phi = max(1.0, q0 / r.size)
+    cells = [(p.label, c) for p in use for c, m in zip(p.cells, scored_mask(p)) if m]
+    out = []
+    for eid in eids:
+        lo, hi = effect(eid).bounds
+        grid = np.unique(np.concatenate([np.linspace(lo, hi, n_grid), [0.0]]))
+        q = np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th)) for th in grid])
+        k = int(np.argmin(q))
+        d = (q0 - q[k]) / phi
+        pv = 0.5 * stats.chi2.sf(d, 1) if d > 0 else 1.0
+        contrib = None
+        if grid[k] != 0.0:
+            t = _template(use, cal, eid, grid[k])
+            contrib = t * G.solve(2.0 * r - t)
+        out.append(GroupTest(eid, float(grid[k]), float(d), float(pv), phi, r.size, grid, q / phi, contrib, cells))
+    return out
+
+
+def point_gain(points: list[PointData], cal: Calibration, eid: str, theta: float, roll_off: bool = True) -> float:
+    """Q(r) - Q(r - T(theta)) on ``points`` (any roles): > 0 when theta improves them."""
+    if theta == 0.0 or not points:
+        return 0.0
+    r, v, U, _, _ = covariance_factors(points, cal, roll_off)
+    G = _Gls(v, U)
+    return G.q(r) - G.q(r - _template(points, cal, eid, theta))
+
+
+# --- parametric-bootstrap null ----------------------------------------------------------------
+#
+# The group statistic is far from chi^2_1 on recordings without an effect: the model-form
+# error projects onto the templates more than the covariance above allows (measured on 45
+# benchmark controls: Delta of 8-26 on average per candidate, against 0.5). Its null
+# distribution is therefore simulated (a parametric bootstrap, Efron & Tibshirani 1993,
+# ch. 6): recordings of the nominal model with its form tolerances drawn at random, sensor
+# nuisances and the recording's own noise, through the same calibration and the same test.
+
+NULL_REPLICATES = 24  #: bootstrap replicates of the null (one engine run per point each)
+NULL_SEED = 20261216
+#: form tolerances of a null replicate (the tool's stated model-form uncertainty)
+NULL_CLEARANCE = 0.10      #: pocket, guide and radial clearance: x U(1 - c, 1 + c)
+NULL_TRACTION = 0.15       #: traction.scale: x U(1 - c, 1 + c)
+NULL_STRIPS = (3, 5)       #: traction integration points, drawn with equal probability
+NULL_GAIN_SD = 0.02        #: sensor gain error [-]
+NULL_OFFSET_SD = 20e-6     #: probe offset [m]
+NULL_RUNOUT = (0.3e-6, 0.8e-6)  #: y-probe runout amplitude at 1x cage [m]
+NULL_ROLL_OFF_HZ = (5000.0, 50000.0)  #: first-order sensor cut-off, log-uniform [Hz]
+
+
+def _null_spec(spec, rng):
+    c, tr = NULL_CLEARANCE, NULL_TRACTION
+    return spec.replace(**{
+        "traction.strips": int(rng.choice(NULL_STRIPS)),
+        "cage.pocket_clearance": spec.cage.pocket_clearance * rng.uniform(1 - c, 1 + c),
+        "cage.guide_clearance": spec.cage.guide_clearance * rng.uniform(1 - c, 1 + c),
+        "geometry.radial_clearance": spec.geometry.radial_clearance * rng.uniform(1 - c, 1 + c),
+        "traction.scale": spec.traction.scale * rng.uniform(1 - tr, 1 + tr),
+    })
+
+
+def _lowpass(x, fs, fc):
+    from scipy.signal import bilinear, lfilter
+
+    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
+    return lfilter(b, a, x - x[0]) + x[0]
+
+
+def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
+    """A copy of ``p`` whose measurement is the engine run ``ch`` through the sensor nuisances
+    ``nuis`` plus white noise of the recording's stated noise_rms."""
+    import dataclasses
+
+    from .compare import _measured_features, _vector
+    from .recording import Run
+
+    t = ch["t"]
+    fs = 1.0 / float(t[1] - t[0])
+    th_c = np.concatenate([[0.0], np.cumsum(0.5 * (ch["cage_speed"][1:] + ch["cage_speed"][:-1]) * np.diff(t))])
+    out = {}
+    for name in p.run.channels:
+        if name not in ch:
+            continue
+        x = _lowpass(np.asarray(ch[name], float), fs, nuis["fc"])
+        x = x * nuis["gain"].get(name, 1.0) + nuis["offset"].get(name, 0.0)
+        if name == "cage_y":
+            x = x + nuis["runout"] * np.cos(th_c + nuis["runout_phase"])
+        x = x + p.run.noise_rms.get(name, 0.0) * rng.standard_normal(x.size)
+        out[name] = x
+    run = Run(p.run.name + "-null", t, out, {}, p.run.meta, p.run.conditions, p.run.noise_rms, [], None, None)
+    measf, _ = _measured_features(run, p.spec.geometry.n_balls, float(np.mean(ch["cage_speed"])))
+    missing = [c for c in p.cells if c not in measf.value]
+    if missing:
+        raise ValueError(f"null replicate of {p.label} lacks cells {missing[:3]}")
+    return dataclasses.replace(p, meas=_vector(measf, p.cells), sig_meas=np.array([measf.sigma[c] for c in p.cells]),
+                               meas_features=measf)
+
+
+def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cache_dir=None, progress=None,
+                    roll_off: bool = True) -> dict:
+    """Delta of every candidate in ``eids`` on ``n`` null replicates: {eid: array of n}.
+
+    Each replicate draws one set of form tolerances and sensor nuisances (module constants)
+    for all points, runs the engine at every point (cached: the draws are seeded, so the same
+    operating points reuse the runs), calibrates on the training points like the real
+    recording and runs :func:`group_test`. A replicate whose engine run stops is skipped."""
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from .compare import calibrate
+    from .simcache import STARTUP, default_cache_dir, engine_fingerprint, simulate_channels
+
+    # the null depends only on the points (spec, operating point, window, stated noise, role,
+    # cells) and on this module's tolerances: cached beside the engine runs
+    key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
+                           sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
+               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 1,
+               "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_GAIN_SD, NULL_OFFSET_SD,
+                       NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
+    key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    f = cache / f"null-{key}.json"
+    if f.exists():
+        return {e: np.array(v) for e, v in json.loads(f.read_text()).items()}
+    out = {e: [] for e in eids}
+    for k in range(n):
+        rng = np.random.default_rng([NULL_SEED, k, 1])
+        nuis = {"gain": {ch: 1.0 + NULL_GAIN_SD * rng.standard_normal() for ch in GAIN_CHANNELS},
+                "offset": {ch: NULL_OFFSET_SD * rng.standard_normal() for ch in ("cage_y", "cage_z")},
+                "runout": rng.uniform(*NULL_RUNOUT), "runout_phase": rng.uniform(0.0, 2 * math.pi),
+                "fc": float(np.exp(rng.uniform(*np.log(NULL_ROLL_OFF_HZ)))) if roll_off else 1e12}
+        reps, ok = [], True
+        for p in points:
+            if progress:
+                progress(f"  null replicate {k + 1}/{n} at {p.label}")
+            # the same tolerance draw at every point (one bearing), applied to each point's spec
+            spec = _null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0]))
+            ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
+            if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
+                ok = False
+                break
+            reps.append(_replicate_point(p, ch, nuis, np.random.default_rng([NULL_SEED, k, 2 + len(reps)])))
+        if not ok:
+            continue
+        cal = calibrate(reps)
+        for g in group_test(reps, cal, eids, roll_off):
+            out[g.id].append(g.delta)
+    cache.mkdir(parents=True, exist_ok=True)
+    tmp = cache / f"null-{key}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps({e: [float(x) for x in v] for e, v in out.items()}))
+    os.replace(tmp, f)
+    return {e: np.array(v) for e, v in out.items()}
+
+
+@dataclass
+class NullModel:
+    """Scaled chi^2 fitted by moments to the bootstrap null of one candidate: Delta ~ a chi^2_nu
+    (Satterthwaite 1946); floored at the half-chi^2_1 moments (mean 0.5, variance 1.25)."""
+
+    a: float
+    nu: float
+    n: int
+    mean: float
+    sd: float
+
+    def sf(self, delta: float) -> float:
+        return float(stats.chi2.sf(delta / self.a, self.nu))
+
+
+def fit_null(samples: np.ndarray) -> NullModel:
+    x = np.asarray(samples, float)
+    m = max(float(np.mean(x)) if x.size else 0.0, 0.5)
+    v = max(float(np.var(x, ddof=1)) if x.size > 1 else 0.0, 1.25)
+    return NullModel(a=v / (2 * m), nu=2 * m * m / v, n=int(x.size), mean=m, sd=math.sqrt(v))
+
+
+def signature_pvalues(tests: list, nulls: dict) -> dict:
+    """eid -> (p, NullModel) of the observed Delta under the bootstrap null."""
+    out = {}
+    for g in tests:
+        nm = fit_null(nulls[g.id])
+        out[g.id] = (nm.sf(g.delta) if g.delta > 0 else 1.0, nm)
+    return out
+
+
+# --- the signature route of the verdict -------------------------------------------------------
+
+#: a named candidate's -log10 p must exceed the next passing one's by this much, else ambiguous
+SIGNATURE_MARGIN = 1.0
+#: cells reported as "located" for a signature verdict (largest shares of Delta)
+SIGNATURE_CELLS = 8
+
+
+def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, progress=None,
+                    workers: int | None = None):
+    """Whole-signature test of every catalogue candidate, for a recording in which no cell is
+    significant on its own (the verdict was "none").
+
+    A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
+    (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) and the
+    leave-one-training-point-out fits improve the left-out points. Returns
+    ``(verdict, fits, located, info)``: verdict "named" / "ambiguous" / "none" with the
+    :class:`.catalogue.Fit` list (``route`` "signature"), the located cells (largest shares
+    of Delta of the named or tied candidates) and a dict for the report."""
+    from .catalogue import EFFECT_IDS, Fit, compute_templates, effect
+
+    say = progress or (lambda m: None)
+    eids = list(EFFECT_IDS)
+    if workers and workers > 1:
+        from .catalogue import LADDER
+        from .simcache import prefetch
+
+        jobs = []
+        for p in points:
+            for eid in eids:
+                e = effect(eid)
+                for fct in LADDER:
+                    th = min(max(fct * e.ref, e.bounds[0]), e.bounds[1])
+                    if th != 0.0 and eid not in p.templates:
+                        try:
+                            jobs.append((e.spec_at(p.spec, th), p.op, p.window))
+                        except ValueError:
+                            pass
+            jobs += [(_null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0])), p.op, p.window)
+                     for k in range(NULL_REPLICATES)]
+        say(f"signature route: candidate templates and null replicates on {workers} processes")
+        prefetch(jobs, cache_dir, workers)
+    for eid in eids:
+        compute_templates(points, eid, cache_dir=cache_dir)
+    tests = group_test(points, cal, eids)
+    say(f"signature route: {NULL_REPLICATES} null replicates")
+    nulls = null_replicates(points, eids, cache_dir=cache_dir)
+    pv = signature_pvalues(tests, nulls)
+    thr = ALPHA / len(eids)
+    train = [p for p in points if p.role == "train"]
+    held = [p for p in points if p.role == "heldout"]
+    fits = []
+    for g in tests:
+        pval, nm = pv[g.id]
+        lo_b, hi_b = effect(g.id).bounds
+        # profile interval in the null's dispersion: Q <= Qmin + 2.71 a (quasi-likelihood)
+        ok = g.q <= g.q.min() + 2.71 * nm.a
+        idx = np.nonzero(ok)[0]
+        interval = (float(g.grid[idx[0]]), float(g.grid[idx[-1]]))
+        hg = point_gain(held, cal, g.id, g.theta) / g.phi
+        loo = 0.0
+        if pval < thr and len(train) >= 2:
+            for p_out in train:
+                g2 = group_test([q for q in train if q is not p_out], cal, [g.id])[0]
+                loo += point_gain([p_out], cal, g.id, g2.theta) / g.phi
+        f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
+                float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
+                signature_threshold=thr)
+        fits.append(f)
+    fits.sort(key=lambda f: f.signature_p)
+    passing = [f for f in fits if f.passes]
+    info = {"replicates": int(min(len(v) for v in nulls.values())), "threshold_p": thr,
+            "null": {e: {"mean": fit_null(v).mean, "sd": fit_null(v).sd} for e, v in nulls.items()},
+            "p": {f.id: f.signature_p for f in fits}}
+    if not passing:
+        b = fits[0]
+        return "none", fits, [], dict(info, reason=(
+            f"signature route: no candidate passes (best {b.id}: p {b.signature_p:.2g} against "
+            f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})"))
+    best = passing[0]
+    lp = lambda f: -math.log10(max(f.signature_p, 1e-300))  # noqa: E731
+    tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
+    located = []
+    for f in [best] + tied:
+        g = next(t for t in tests if t.id == f.id)
+        if g.contrib is None:
+            continue
+        for i in np.argsort(-g.contrib)[:SIGNATURE_CELLS]:
+            lab, c = g.cells[i]
+            located.append({"channel": c[0], "frame": c[1], "order": c[2], "operating_point": lab,
+                            "role": "train", "p": f.signature_p, "via": f"signature of {f.id}",
+                            "share_of_delta": float(g.contrib[i] / max(np.sum(g.contrib), 1e-300))})
+    verdict = "ambiguous" if tied else "named"
+    why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
+           f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}, "
+           f"leave-one-point-out gain {best.loo_gain:.1f}")
+    if tied:
+        why += f"; tied within {SIGNATURE_MARGIN:g} decade: {', '.join(f'{t.id} p {t.signature_p:.2g}' for t in tied)}"
+    return verdict, fits, located, dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
+

@@ -1,0 +1,79 @@
+"""Whole-signature route of the diagnosis (bearing_model.diagnosis.signature): the GLS algebra,
+the bootstrap-null fit, and the property the route is built on: a coherent model-form
+departure along a known direction is not evidence, an effect along its template is."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from bearing_model.diagnosis import signature as S
+from bearing_model.diagnosis.compare import Calibration, PointData
+from bearing_model.parameters import BearingSpec, OperatingPoint
+
+
+def test_woodbury_quadratic_form_matches_a_direct_solve():
+    rng = np.random.default_rng(1)
+    n, k = 60, 5
+    v = rng.uniform(0.5, 2.0, n)
+    U = rng.standard_normal((n, k))
+    x = rng.standard_normal(n)
+    C = np.diag(v) + U @ U.T
+    g = S._Gls(v, U)
+    assert g.q(x) == pytest.approx(float(x @ np.linalg.solve(C, x)), rel=1e-10)
+    np.testing.assert_allclose(g.solve(x), np.linalg.solve(C, x), rtol=1e-9, atol=1e-12)
+
+
+def test_null_fit_recovers_a_scaled_chi2_and_is_floored():
+    rng = np.random.default_rng(2)
+    a, nu = 7.0, 3.0
+    nm = S.fit_null(a * rng.chisquare(nu, 20000))
+    assert nm.a == pytest.approx(a, rel=0.05) and nm.nu == pytest.approx(nu, rel=0.05)
+    # the fitted tail agrees with the true one at the Bonferroni level used by the route
+    x = a * stats.chi2.isf(1e-3, nu)
+    assert nm.sf(x) == pytest.approx(1e-3, rel=0.3)
+    # a degenerate null (the candidate never fits a non-zero value) keeps the half-chi^2_1 moments
+    nz = S.fit_null(np.zeros(24))
+    assert nz.mean == 0.5 and nz.sd == pytest.approx(np.sqrt(1.25))
+
+
+def _point(meas, template, form_dir, sig=1.0):
+    """A synthetic point of n real cells (stationary bands of one channel) whose nominal
+    prediction is 10, with one form-ensemble direction and one candidate template."""
+    n = meas.size
+    cells = [("friction_torque", "stationary", f"band:{i}-{i + 1}Hz") for i in range(n)]
+    nom = np.full(n, 10.0 + 0j)
+    p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000, 1000, 800), label="pt",
+                  window=0.08, cells=cells, is_order=np.zeros(n, bool), meas=meas + 0j,
+                  sig_meas=np.full(n, sig), nom=nom, J_traction=np.zeros(n, complex), sig_form=np.zeros(n),
+                  J_radial=np.zeros(n, complex), sim_channels={"cage_speed": np.full(4, 400.0)},
+                  form_dirs={"member": form_dir})
+    p.templates["gas_drag"] = [(10.0, template + 0j)]
+    p.template_ref["gas_drag"] = 10.0
+    return p
+
+
+def test_coherent_form_error_is_not_evidence_and_an_effect_is():
+    rng = np.random.default_rng(3)
+    n = 400
+    k = np.arange(n)
+    form = 0.4 * np.cos(2 * np.pi * k / 50.0)             # the ensemble member's departure
+    tmpl = 0.25 * np.cos(2 * np.pi * k / 50.0 + 1.0)      # the candidate's template at theta 10, like it in part
+    cal = Calibration()
+    # model + noise + 3 x the member's departure (a form error well inside what the member
+    # allows at 3 sigma): with the member as a coherent direction Delta stays chi^2-sized ...
+    meas = 10.0 + 3.0 * form + rng.standard_normal(n)
+    p = _point(meas, tmpl, form)
+    g = S.group_test([p], cal, ["gas_drag"], roll_off=False)[0]
+    assert g.delta < 10.0
+    # ... while the per-cell (diagonal) statistic alone would call it a strong effect: the
+    # departure's projection on the template, (1.2 cos(1) sqrt(n / 2))^2 = 84, over the
+    # overdispersion the departure also causes (phi ~ 1 + 1.2^2 / 2)
+    p_diag = _point(meas, tmpl, np.zeros(n))
+    assert S.group_test([p_diag], cal, ["gas_drag"], roll_off=False)[0].delta > 30.0
+    # an effect along the template at theta 20 is found through the part of the template the
+    # member does not explain (expected Delta ~ 400 x (0.84 x 0.5)^2 / 2 = 35) and recovered
+    meas_e = 10.0 + 3.0 * form + 2.0 * tmpl + rng.standard_normal(n)
+    ge = S.group_test([_point(meas_e, tmpl, form)], cal, ["gas_drag"], roll_off=False)[0]
+    assert ge.delta > 15.0
+    assert ge.theta == pytest.approx(20.0, abs=5.0)
