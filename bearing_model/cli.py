@@ -432,6 +432,8 @@ def build_parser() -> argparse.ArgumentParser:
     dg.add_argument("folder", help="recording folder (<run>.csv + <run>.json pairs)")
     dg.add_argument("--out", default="out/diagnosis", help="output folder (default out/diagnosis)")
     dg.add_argument("--no-progress", action="store_true", help="no progress output")
+    dg.add_argument("--workers", type=int, default=None,
+                    help="processes for the engine runs (default: one per core; the verdict does not depend on it)")
     dg.set_defaults(func=_cmd_diagnose)
     return p
 
@@ -441,7 +443,12 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         from .diagnosis import diagnose
     except ImportError as e:  # pragma: no cover - the diagnosis package is optional at this stage
         raise CliError(f"the diagnosis package is not available: {e}") from None
-    verdict = diagnose(args.folder, args.out, progress=not args.no_progress)
+    from .studies.runner import default_workers
+
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise CliError(f"--workers: {workers} is not allowed; expected an integer >= 1")
+    verdict = diagnose(args.folder, args.out, progress=not args.no_progress, workers=workers)
     print(json.dumps({k: verdict.get(k) for k in ("verdict", "effect")}, indent=1))
     return 0
 

@@ -253,6 +253,10 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache)
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False)
     assert v["verdict"] == "none" and v["effect"] is None and v["parameter"] is None
+    # no cell was significant, so the whole-signature route ran and found nothing either
+    sr = v["signature_route"]
+    assert sr is not None and sr["replicates"] >= 20
+    assert all(p >= sr["threshold_p"] for p in sr["p"].values())
 
 
 def test_benchmark_runs_on_the_study_runner(tmp_path, cache):
@@ -318,3 +322,24 @@ def test_cache_survives_a_concurrent_writer_of_the_same_run(tmp_path, monkeypatc
     assert out["_status"] == "ok"
     files = sorted(p.name for p in tmp_path.iterdir())
     assert len(files) == 1 and files[0].endswith(".npz") and ".tmp." not in files[0], files
+
+
+def test_prefetch_computes_the_runs_a_serial_call_then_reads(tmp_path):
+    """simcache.prefetch on 2 processes writes the cache entries that simulate_channels then
+    reads, with the same channels as a serial computation in another cache."""
+    from bearing_model.diagnosis import simcache
+    from bearing_model.parameters import OperatingPoint
+
+    op = OperatingPoint.from_rpm(10000, 1000, 800)
+    base = BearingSpec()
+    jobs = [(base, op, 0.01), (base.replace(**{"cage.pocket_clearance": 0.26e-3}), op, 0.01),
+            (base.replace(**{"cage.land_damping": 5.0}), op, 0.01)]
+    assert simcache.prefetch(jobs, tmp_path / "par", workers=2) == 3
+    assert len(list((tmp_path / "par").glob("*.npz"))) == 3
+    assert simcache.prefetch(jobs, tmp_path / "par", workers=2) == 0  # all cached now
+    assert simcache.prefetch(jobs, tmp_path / "none", workers=1) == 0 and not (tmp_path / "none").exists()
+    for spec, o, w in jobs:
+        a = simcache.simulate_channels(spec, o, w, cache_dir=tmp_path / "par")
+        b = simcache.simulate_channels(spec, o, w, cache_dir=tmp_path / "serial")
+        for ch in ("cage_y", "cage_speed", "outer_ring_accel_y"):
+            np.testing.assert_allclose(a[ch], b[ch], rtol=1e-9, atol=1e-12 * float(np.max(np.abs(b[ch]))), err_msg=ch)

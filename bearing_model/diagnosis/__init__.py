@@ -17,6 +17,10 @@ module              responsibility
 ``catalogue``       the 11 candidate effects mapped onto the engine; screening, template-
                     ladder fit (traction re-profiled), BIC + leave-one-point-out selection;
                     verdict
+``signature``       whole-signature route when no cell is significant: every candidate's
+                    template against the residuals with a correlated model-form covariance
+                    (diagonal + coherent form, traction, gain, offset, roll-off directions),
+                    p-values from a parametric-bootstrap null of the nominal model
 ``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
                     shaped library of the synchronously averaged residual (a fitted term,
                     not a named effect)
@@ -34,6 +38,13 @@ leading two); ``none``: no cell survives the false-discovery control (candidates
 not fitted), or the discoveries sit at a single operating point only (not systematic); ``unexplained``: cells are located but no candidate passes; a sparse-regression
 correction of the located cells is then fitted and reported as a fitted term.
 
+Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
+a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
+the catalogue), its fitted value improves the held-out points and its leave-one-point-out
+fits improve the left-out points. ``named``: the smallest p leads the next passing one by a
+decade; ``ambiguous`` otherwise; ``none`` when none passes. The located cells are then the
+ones that carry the largest shares of the candidate's statistic (marked ``via``).
+
 Quick use::
 
     from bearing_model.diagnosis import diagnose
@@ -42,9 +53,10 @@ Quick use::
 
 Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
 0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder) and
-one per refinement; all cached on disk (:mod:`.simcache`), so a second recording set at the
-same points costs little (a 6-point set: 50-75 s with a cold cache for the candidates,
-5-20 s warm).
+one per refinement; when the signature route runs, three runs per point for every
+candidate and 24 null replicates per point. All are cached on disk (:mod:`.simcache`), so a
+second recording set at the same points costs little; ``workers`` computes them on several
+processes (the CLI uses one per core).
 """
 from .pipeline import diagnose
 

@@ -341,9 +341,17 @@ class Fit:
     signature_hits: list = field(default_factory=list)
     located_gain: float = 0.0
     overdispersion: float = 1.0
+    #: "cells" (fitted to the located cells, BIC) or "signature" (:mod:`.signature`: whole
+    #: template, bootstrap-calibrated p-value; delta_bic then holds the GLS Delta)
+    route: str = "cells"
+    signature_p: float | None = None
+    signature_threshold: float | None = None
 
     @property
     def passes(self) -> bool:
+        if self.route == "signature":
+            return (self.signature_p is not None and self.signature_p < self.signature_threshold
+                    and self.heldout_gain > 0.0 and self.loo_gain > 0.0)
         return self.delta_bic >= STRONG_BIC and self.loo_gain > 0.0 and self.located_gain >= LOCATED_GAIN_MIN
 
     def to_dict(self) -> dict:
@@ -355,7 +363,9 @@ class Fit:
                 "fitted_parameters": {"name": e.parameter, "value": float(self.theta),
                                       "interval": [float(self.interval[0]), float(self.interval[1])],
                                       "unit": e.unit},
-                "passes": bool(self.passes)}
+                "passes": bool(self.passes), "route": self.route,
+                **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold)}
+                   if self.route == "signature" else {})}
 
 
 def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None) -> Fit:

@@ -9,6 +9,8 @@ Steps (each module's doc gives the details):
 3. locate: score every cell against its noise with BH false-discovery control (:mod:`.locate`);
 4. screen the catalogue against the located cells, fit the plausible candidates through
    linearised templates, select by BIC + leave-one-point-out (:mod:`.catalogue`);
+4b. if no cell is significant on its own: test every candidate's whole signature with a
+   correlated model-form covariance and a bootstrap-calibrated null (:mod:`.signature`);
 5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
 """
@@ -21,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
+from .catalogue import (Verdict, _separating, compute_templates, effect, extra_for, fit_candidate, refine_candidate,
+                        screen, select)
 from .compare import calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import locate, summarize_cells
 from .recording import read_recording_set
@@ -57,11 +60,14 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     return out
 
 
-def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: bool = True) -> dict:
+def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: bool = True,
+             signature: bool = True, workers: int | None = None) -> dict:
     """Diagnose the recording set in ``folder``; write ``verdict.json`` (and the report) to ``out_dir``.
 
     Returns the verdict dict (keys ``verdict``, ``effect``, ``candidates``, ``parameter``,
-    ``located`` and more)."""
+    ``located`` and more). ``signature=False`` skips the whole-signature route
+    (:mod:`.signature`) that runs when no cell is significant. ``workers`` > 1 computes the
+    engine runs on that many processes (the results do not depend on it)."""
     t0 = time.time()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,7 +79,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     runs = read_recording_set(folder)
     say(f"read {len(runs)} runs from {folder}")
     warns = [w for r in runs for w in r.warnings]
-    points, w2 = prepare_points(runs, cache_dir=cache_dir, progress=say)
+    points, w2 = prepare_points(runs, cache_dir=cache_dir, progress=say, workers=workers)
     warns += w2
     choose_roles(points)
     cal = calibrate(points)
@@ -101,6 +107,22 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                 f"90 % interval [{g.interval[0]:.3g}, {g.interval[1]:.3g}]")
     n_pts = len({d["operating_point"] for d in loc.discoveries})
     v = select(points, cal, fits, bool(train_cells), n_pts)
+    sig_located, sig_info = [], None
+    if v.verdict == "none" and signature:
+        # no cell is significant on its own: test every candidate's whole signature
+        from .signature import signature_route
+
+        verdict, sfits, sig_located, sig_info = signature_route(points, cal, cache_dir=cache_dir, progress=say,
+                                                                    workers=workers)
+        if verdict != "none":
+            tied = sig_info.get("tied", [])
+            v = Verdict(verdict, tied[0] if verdict == "named" else None, sfits + v.fits, sig_info["reason"],
+                        tied if verdict == "ambiguous" else [],
+                        _separating(points, cal, *[next(f for f in sfits if f.id == t) for t in tied[:2]])
+                        if verdict == "ambiguous" else None)
+        else:
+            v = Verdict("none", None, v.fits + sfits, v.reason + "; " + sig_info["reason"])
+        say(f"  {sig_info['reason']}")
     extra = None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
@@ -116,6 +138,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     after = locate(points, cal, extra=extra) if extra is not None else None
     located = [{"channel": d["channel"], "frame": d["frame"], "order": d["order"],
                 "operating_point": d["operating_point"], "role": d["role"], "p": d["p"]} for d in loc.discoveries]
+    located += sig_located
     param = None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
@@ -132,6 +155,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "reason": v.reason,
         "tied": v.tied,
         "separating_measurement": v.separating_measurement,
+        "signature_route": sig_info,
         "discrepancy": None if disc is None else {k: val for k, val in disc.items() if k != "extra"},
         "calibration": cal.to_dict(),
         "points": [{"label": p.label, "role": p.role, "run": p.run.name, "window_s": p.window} for p in points],

@@ -130,6 +130,31 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
           "| channel | frame | order/band | points | sum -log10 p |", "|---|---|---|---|---|"]
     for d in res["located_summary"]:
         L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['n_points']} | {d['sum_log10p']:.1f} |")
+    sr = res.get("signature_route")
+    if sr:
+        L += ["", "## Whole-signature route", "",
+              "No cell was significant on its own, so every candidate's whole template was tested against "
+              "the residuals with a correlated model-form covariance; each p-value is calibrated on "
+              f"{sr['replicates']} bootstrap recordings of the nominal model within its form tolerances "
+              f"(threshold p < {sr['threshold_p']:.2g}, Bonferroni over the catalogue). The p-values are the tail "
+              "of a scaled chi^2 fitted to the replicates by moments: below about 1e-4 they are an "
+              "extrapolation, good for ranking, not as probabilities.", "",
+              "| id | GLS Delta | null mean | null sd | p | held-out gain | LOO gain | passes |",
+              "|---|---|---|---|---|---|---|---|"]
+        for f in res["candidates"]:
+            if f.get("route") != "signature":
+                continue
+            nl = sr["null"][f["id"]]
+            L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {nl['mean']:.1f} | {nl['sd']:.1f} | "
+                     f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | {f['loo_chi2_gain']:.1f} | "
+                     f"{f['passes']} |")
+        if any(d.get("via") for d in res["located"]):
+            L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta:", "",
+                  "| channel | frame | order/band | point | share |", "|---|---|---|---|---|"]
+            for d in res["located"]:
+                if d.get("via"):
+                    L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['operating_point']} | "
+                             f"{100 * d['share_of_delta']:.0f} % |")
     L += ["", "## Candidates (ranked)", "",
           "| id | Delta BIC | LOO chi2 gain | located chi2 explained | value | 90 % interval | unit | passes |",
           "|---|---|---|---|---|---|---|---|"]

@@ -30,7 +30,7 @@ import numpy as np
 from ..parameters import BearingSpec, OperatingPoint
 from ..simulate import SimulationSettings, simulate
 
-__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir"]
+__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir", "prefetch"]
 
 HOUSING_MASS = 1.0  #: rigid housing mass for the acceleration proxy [kg] (choice)
 STARTUP = 0.02  #: start-up discarded before the analysed window [s]
@@ -106,3 +106,41 @@ def simulate_channels(spec: BearingSpec, op: OperatingPoint, window: float, star
     os.replace(tmp, f)
     out["_status"] = str(r.status)
     return out
+
+
+def _prefetch_one(job):
+    spec, op, window, startup, settings, cache_dir = job
+    try:
+        simulate_channels(spec, op, window, startup, settings, cache_dir)
+    except ValueError:  # an invalid spec: the caller meets it again (and skips it) when it asks
+        pass
+    return None
+
+
+def prefetch(jobs, cache_dir=None, workers: int | None = None) -> int:
+    """Compute the engine runs ``jobs`` (tuples (spec, op, window)) that are not cached yet on
+    ``workers`` processes, so that the caller's own ``simulate_channels`` calls then read them.
+
+    Serial callers (``workers`` None or 1, e.g. a benchmark case already running in a study
+    worker) skip this. Returns the number of runs computed here."""
+    if not workers or workers <= 1:
+        return 0
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    settings = SimulationSettings(output_interval=OUTPUT_INTERVAL)
+    todo, seen = [], set()
+    for spec, op, window in jobs:
+        key = _key(spec, op, STARTUP, window, settings)
+        if key in seen or (cache / f"{key}.npz").exists():
+            continue
+        seen.add(key)
+        todo.append((spec, op, window, STARTUP, settings, str(cache)))
+    if len(todo) < 2:
+        return 0
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ..studies.runner import _thread_env
+
+    with _thread_env(), ProcessPoolExecutor(min(workers, len(todo)), mp_context=mp.get_context("spawn")) as ex:
+        list(ex.map(_prefetch_one, todo, chunksize=max(1, len(todo) // (4 * workers))))
+    return len(todo)
