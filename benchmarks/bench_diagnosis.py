@@ -9,17 +9,20 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-14, commit 4a83e88; ``--controls 60 --control-seed 5000 --workers 2``,
-84 cases in 717 s on the study runner, two local workers, engine runs cached):
+Last full run (2026-12-16, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
+1597 s on the study runner, two local workers, truth runs cached, candidate templates and
+null replicates computed in the run):
 
-    locate 13/21, top-1 11/21 (every named answer was right), top-3 11/21 (C4 cases; over
-    all 22 effect cases 13/22 and 11/22), parameter within 20 % 6/11, interval coverage 7/11,
-    false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2, the one
-    case failing C4 answered "none"; held-out NRMSE gain in the located cells median 0.78
-    (>= 30 % in 8/10), no held-out channel worse by > 5 % in 8/11.
-    Named: race_defect, raceway_waviness, land_damping, thermal_contraction, gas_drag (2/2
-    each), misalignment 1/2; answered "none": pocket_wear, traction_change,
-    ball_diameter_variation, gravity (2/2 each), cage_imbalance 1/1 detectable.
+    locate 15/22, top-1 14/22 (one more case named wrongly: thermal_contraction_1005 as
+    land_damping), top-3 14/22, parameter within 20 % 10/14, interval coverage
+    10/14, false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2;
+    held-out NRMSE gain in the located cells median 0.76 (>= 30 % in 9/11), no held-out
+    channel worse by > 5 % in 7/14.
+    Named through the whole-signature route (bearing_model.diagnosis.signature):
+    traction_change_1011, ball_diameter_variation_1013, misalignment_1016, gravity_1020.
+    Answered "none": pocket_wear 2/2, cage_imbalance 2/2, ball_diameter_variation_1012,
+    traction_change_1010, gravity_1021 (p 3e-9 but its held-out and leave-one-point-out
+    gains are negative). The same code without the route, same day: top-1 10/22, locate 13/22.
     C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no case
     meets all of C1-C4.
 
