@@ -290,6 +290,10 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
                "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 1,
+               # the templates enter every replicate's test: a change of the catalogue's runs is a new null
+               "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
+                                                  for p in points for e in eids
+                                                  for r in p.templates.get(e, []))).hexdigest(),
                "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_GAIN_SD, NULL_OFFSET_SD,
                        NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
     key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
