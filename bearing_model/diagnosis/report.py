@@ -97,6 +97,10 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         plot_heatmap(after, out / "located_after.png", title="after the fit")
         figs.append(("located_after.png", "The same after the fitted term."))
     top = res["located_summary"][0] if res["located_summary"] else None
+    # a signature verdict: the order cell carrying the largest share of its statistic
+    via = [d for d in res["located"] if d.get("via") and d["frame"] in ("cage", "shaft")]
+    if via:
+        top = via[0]
     ch, fr = (top["channel"], top["frame"]) if top and top["frame"] in ("cage", "shaft") else ("cage_orbit", "cage")
     plot_spectra(points, cal, out / "spectra.png", ch, fr, extra)
     figs.append(("spectra.png", f"{ch}: {fr}-frame order amplitudes, measured vs nominal (before) and fitted (after)."))
