@@ -54,6 +54,7 @@ from .compare import MAX_WINDOW
 from .features import extract_features
 from .recording import write_run
 from .simcache import OUTPUT_INTERVAL, STARTUP, simulate_channels
+from .simcache import first_order_lowpass as _lowpass
 
 __all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_case", "run_benchmark", "study_point", "case_list",
            "score_cases", "format_table"]
@@ -119,13 +120,6 @@ def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_ou
 
 class CaseFailed(RuntimeError):
     """The truth model could not produce the case (an engine run stopped)."""
-
-
-def _lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
-    from scipy.signal import bilinear, lfilter
-
-    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
-    return lfilter(b, a, x - x[0]) + x[0]
 
 
 def truth_spec(rng: np.random.Generator) -> BearingSpec:

@@ -233,13 +233,6 @@ def _null_spec(spec, rng):
     })
 
 
-def _lowpass(x, fs, fc):
-    from scipy.signal import bilinear, lfilter
-
-    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
-    return lfilter(b, a, x - x[0]) + x[0]
-
-
 def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
     """A copy of ``p`` whose measurement is the engine run ``ch`` through the sensor nuisances
     ``nuis`` plus white noise of the recording's stated noise_rms."""
@@ -247,6 +240,7 @@ def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
 
     from .compare import _measured_features, _vector
     from .recording import Run
+    from .simcache import first_order_lowpass
 
     t = ch["t"]
     fs = 1.0 / float(t[1] - t[0])
@@ -255,7 +249,7 @@ def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
     for name in p.run.channels:
         if name not in ch:
             continue
-        x = _lowpass(np.asarray(ch[name], float), fs, nuis["fc"])
+        x = first_order_lowpass(np.asarray(ch[name], float), fs, nuis["fc"])
         x = x * nuis["gain"].get(name, 1.0) + nuis["offset"].get(name, 0.0)
         if name == "cage_y":
             x = x + nuis["runout"] * np.cos(th_c + nuis["runout_phase"])

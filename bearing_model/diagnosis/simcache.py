@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import uuid
 from pathlib import Path
@@ -30,7 +31,7 @@ import numpy as np
 from ..parameters import BearingSpec, OperatingPoint
 from ..simulate import SimulationSettings, simulate
 
-__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir", "prefetch"]
+__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir", "prefetch", "first_order_lowpass"]
 
 HOUSING_MASS = 1.0  #: rigid housing mass for the acceleration proxy [kg] (choice)
 STARTUP = 0.02  #: start-up discarded before the analysed window [s]
@@ -60,6 +61,15 @@ def engine_fingerprint() -> str:
                 h.update(f.read_bytes())
         _FINGERPRINT = h.hexdigest()[:16]
     return _FINGERPRINT
+
+
+def first_order_lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
+    """A first-order sensor low-pass of cut-off ``fc`` [Hz] on samples at ``fs`` [Hz] (bilinear
+    transform of 1 / (1 + s / (2 pi fc))), started at rest on the first sample."""
+    from scipy.signal import bilinear, lfilter
+
+    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
+    return lfilter(b, a, x - x[0]) + x[0]
 
 
 def _key(spec: BearingSpec, op: OperatingPoint, startup: float, window: float, settings: SimulationSettings) -> str:
