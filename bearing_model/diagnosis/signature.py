@@ -432,9 +432,11 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             "p": {f.id: f.signature_p for f in fits}}
     if not passing:
         b = fits[0]
-        return "none", fits, [], dict(info, reason=(
-            f"signature route: no candidate passes (best {b.id}: p {b.signature_p:.2g} against "
-            f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})"))
+        why = (f"signature route: no candidate passes (best {b.id}: p {b.signature_p:.2g} against "
+               f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})")
+        if not held:
+            why += "; with fewer than 4 operating points no point is held out, and this route names nothing"
+        return "none", fits, [], dict(info, reason=why)
     best = passing[0]
     lp = lambda f: -math.log10(max(f.signature_p, 1e-300))  # noqa: E731
     tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
