@@ -53,7 +53,7 @@ from .catalogue import EFFECT_IDS, effect
 from .compare import MAX_WINDOW
 from .features import extract_features
 from .recording import write_run
-from .simcache import OUTPUT_INTERVAL, STARTUP, simulate_channels
+from .simcache import OUTPUT_INTERVAL, STARTUP, sensor_chain, simulate_channels
 from .simcache import first_order_lowpass as _lowpass
 
 __all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_case", "run_benchmark", "study_point", "case_list",
@@ -261,16 +261,9 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     for k, (op, w, wo, nom, _null) in enumerate(runs):
         fs = 1.0 / OUTPUT_INTERVAL
         t = w["t"] + STARTUP
-        th_c = np.concatenate([[0.0], np.cumsum(0.5 * (w["cage_speed"][1:] + w["cage_speed"][:-1]) * np.diff(t))])
-        out = {}
-        for ch in ("cage_y", "cage_z", "cage_speed", "shaft_speed", "friction_torque", "outer_ring_accel_y",
-                   "outer_ring_accel_z", "temperature"):
-            x = _lowpass(np.asarray(w[ch], float), fs, SENSOR_CUTOFF_HZ)
-            x = x * sens_gain.get(ch, 1.0) + offs.get(ch, 0.0)
-            if ch == "cage_y":
-                x = x + run_amp * np.cos(th_c + run_phase)
-            x = x + noise[ch] * rng.standard_normal(x.size)
-            out[ch] = x
+        out = sensor_chain(t, w, ("cage_y", "cage_z", "cage_speed", "shaft_speed", "friction_torque",
+                                  "outer_ring_accel_y", "outer_ring_accel_z", "temperature"), fs, SENSOR_CUTOFF_HZ,
+                           sens_gain, offs, run_amp, run_phase, noise, rng)
         # concealment checks
         eff_rms = {}
         for ch in ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z"):

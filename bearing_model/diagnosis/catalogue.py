@@ -232,6 +232,13 @@ def _template_run(p: PointData, eid: str, theta: float, cache_dir) -> np.ndarray
     return ref - p.nom
 
 
+def ladder_values(e: Effect) -> list:
+    """theta of the template ladder's rungs: LADDER x the reference value, inside the bounds,
+    without 0, sorted by |theta|."""
+    lo, hi = e.bounds
+    return sorted({min(max(f * e.ref, lo), hi) for f in LADDER} - {0.0}, key=abs)
+
+
 def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None,
                       theta_ref: float | None = None) -> None:
     """Template ladder per point: engine runs at LADDER x the catalogue's reference value
@@ -239,12 +246,11 @@ def compute_templates(points: list[PointData], eid: str, cache_dir=None, progres
     (sorted by |theta|). With ``theta_ref`` one rung is added there (secant refinement),
     unless a rung lies within 10 % of it."""
     e = effect(eid)
-    lo, hi = e.bounds
     for p in points:
         if theta_ref is None:
             if eid in p.templates:
                 continue
-            values = sorted({min(max(f * e.ref, lo), hi) for f in LADDER} - {0.0}, key=abs)
+            values = ladder_values(e)
             rungs = []
         else:
             rungs = list(p.templates.get(eid, []))

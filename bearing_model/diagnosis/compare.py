@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..parameters import BearingSpec, OperatingPoint
-from .features import FeatureSet, extract_features
+from .features import FeatureSet, band_limits, extract_features
 from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
@@ -172,9 +172,10 @@ def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[F
             nr = math.hypot(run.noise_rms.get("cage_y", 0.0), run.noise_rms.get("cage_z", 0.0))
         if nr is None:
             continue
-        if cell[1] == "stationary" and str(cell[2]).startswith("band:"):
+        band = band_limits(cell[2]) if cell[1] == "stationary" else None
+        if band is not None:
             # remove the white-noise power that falls in the band (noise_rms known)
-            lo, hi = (float(x) for x in cell[2][5:-2].split("-"))
+            lo, hi = band
             nb2 = nr * nr * (hi - lo) / (0.5 * fs.meta["fs"])
             fs.value[cell] = math.sqrt(max(float(np.real(fs.value[cell])) ** 2 - nb2, 0.0))
             floor = nr * math.sqrt((hi - lo) / (0.5 * fs.meta["fs"])) / math.sqrt(2.0 * t.size * (hi - lo) / fs.meta["fs"])
@@ -188,30 +189,32 @@ def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[F
     return fs, warn
 
 
+def _point_inputs(run: Run) -> tuple[BearingSpec, OperatingPoint, float]:
+    """Nominal spec, operating point and analysed window [s] of a run (the window checked)."""
+    window = min(MAX_WINDOW, float(run.t[-1] - run.t[0]))
+    if window < 0.02:
+        from .recording import RecordingError
+
+        raise RecordingError(f"{run.csv_path}: time: a record of at least 0.02 s expected, got {window:.4g} s")
+    return spec_for_run(run), operating_point_for_run(run), window
+
+
 def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int | None = None
                    ) -> tuple[list[PointData], list[str]]:
     """Simulate the nominal model and its form ensemble at every run's operating point
     (on ``workers`` processes when more than one, :func:`.simcache.prefetch`)."""
     points, warns = [], []
+    inputs = [_point_inputs(run) for run in runs]  # every record checked before any engine run
     if workers and workers > 1:
         from .simcache import prefetch
 
         jobs = []
-        for run in runs:
-            spec, op = spec_for_run(run), operating_point_for_run(run)
-            window = min(MAX_WINDOW, float(run.t[-1] - run.t[0]))
+        for spec, op, window in inputs:
             jobs += [(spec, op, window)] + [(resolve(spec, ch), op, window) for _, ch in ENSEMBLE]
         if progress:
             progress(f"nominal and form-ensemble runs on {workers} processes")
         prefetch(jobs, cache_dir, workers)
-    for i, run in enumerate(runs):
-        spec = spec_for_run(run)
-        op = operating_point_for_run(run)
-        window = min(MAX_WINDOW, float(run.t[-1] - run.t[0]))
-        if window < 0.02:
-            from .recording import RecordingError
-
-            raise RecordingError(f"{run.csv_path}: time: a record of at least 0.02 s expected, got {window:.4g} s")
+    for i, (run, (spec, op, window)) in enumerate(zip(runs, inputs)):
         z = spec.geometry.n_balls
         if progress:
             progress(f"nominal run {i + 1}/{len(runs)} ({run.name}, {point_label(op)})")
@@ -300,6 +303,12 @@ class Calibration:
                 "probe_runout": "removed per run (y-probe runout, c+1 - conj(c-1))"}
 
 
+def cell_gains(p: PointData, cal: Calibration) -> np.ndarray:
+    """Calibrated sensor gain of every cell (the orbit takes the y probe's)."""
+    return np.array([cal.gains.get(cell[0], cal.gains.get("cage_y" if cell[0] == "cage_orbit" else "", 1.0))
+                     for cell in p.cells])
+
+
 def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> np.ndarray:
     """Predicted measured cell values (magnitude for order cells, value for real cells)."""
     c = p.nom + (cal.traction_scale - p.spec.traction.scale) * p.J_traction
@@ -308,9 +317,7 @@ def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> 
     if extra is not None:
         c = c + extra
     v = np.where(p.is_order, np.abs(c), c.real)
-    g = np.array([cal.gains.get(cell[0], cal.gains.get("cage_y" if cell[0] == "cage_orbit" else "", 1.0))
-                  for cell in p.cells])
-    v = v * g
+    v = v * cell_gains(p, cal)
     off = np.array([cal.offsets.get(cell[0], 0.0) if cell[2] == "DC" else 0.0 for cell in p.cells])
     return v + off
 
@@ -325,11 +332,20 @@ def cell_z(p: PointData, pred: np.ndarray) -> np.ndarray:
 
     Order cells compare the debiased measured amplitude sqrt(max(m^2 - s^2, 0)) with the
     prediction; real cells the value."""
+    r, var = residual(p, pred)
+    return r / np.maximum(np.sqrt(var), 1e-300)
+
+
+def residual(p: PointData, pred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Residual of every cell and its variance (the numerator and the squared denominator of
+    :func:`cell_z`): the debiased measured amplitude minus the prediction for order cells
+    (noise power 0.5 sigma_meas^2 of a magnitude), the value minus the prediction for real
+    cells, each with the model-form allowance sigma_form^2 added."""
     m = measured(p)
     s = p.sig_meas
     mdeb = np.where(p.is_order, np.sqrt(np.maximum(m * m - s * s, 0.0)), m)
-    den = np.where(p.is_order, np.sqrt(0.5 * s * s + p.sig_form ** 2), np.sqrt(s * s + p.sig_form ** 2))
-    return (mdeb - pred) / np.maximum(den, 1e-300)
+    var = np.where(p.is_order, 0.5 * s * s + p.sig_form ** 2, s * s + p.sig_form ** 2)
+    return mdeb - pred, var
 
 
 def scored_mask(p: PointData) -> np.ndarray:

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["CAGE_ORDERS", "SHAFT_ORDERS", "BANDS", "ORBIT_ORDERS", "FeatureSet", "extract_features",
-           "SCALAR_CHANNELS", "channel_unit"]
+           "SCALAR_CHANNELS", "channel_unit", "band_limits"]
 
 #: cage orders scored on scalar channels (1..2Z+2 for Z = 10)
 CAGE_ORDERS = tuple(range(1, 23))
@@ -44,6 +44,14 @@ SCALAR_CHANNELS = ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_r
 _UNITS = {"cage_y": "m", "cage_z": "m", "cage_orbit": "m", "cage_speed": "rad/s", "shaft_speed": "rad/s",
           "friction_torque": "N m", "outer_ring_accel_y": "m/s^2", "outer_ring_accel_z": "m/s^2",
           "temperature": "K"}
+
+
+def band_limits(order) -> tuple[float, float] | None:
+    """(lo, hi) [Hz] of a band cell's order label ``"band:lo-hiHz"``; None for other labels."""
+    if not (isinstance(order, str) and order.startswith("band:")):
+        return None
+    lo, hi = (float(x) for x in order[5:-2].split("-"))
+    return lo, hi
 
 
 def channel_unit(ch: str) -> str:

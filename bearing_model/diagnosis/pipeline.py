@@ -16,6 +16,7 @@ Steps (each module's doc gives the details):
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -23,8 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import (Verdict, _separating, compute_templates, effect, extra_for, fit_candidate, refine_candidate,
-                        screen, select)
+from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
 from .compare import calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import locate, summarize_cells
 from .recording import read_recording_set
@@ -112,17 +112,12 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         # no cell is significant on its own: test every candidate's whole signature
         from .signature import signature_route
 
-        verdict, sfits, sig_located, sig_info = signature_route(points, cal, cache_dir=cache_dir, progress=say,
-                                                                    workers=workers)
-        if verdict != "none":
-            tied = sig_info.get("tied", [])
-            v = Verdict(verdict, tied[0] if verdict == "named" else None, sfits + v.fits, sig_info["reason"],
-                        tied if verdict == "ambiguous" else [],
-                        _separating(points, cal, *[next(f for f in sfits if f.id == t) for t in tied[:2]])
-                        if verdict == "ambiguous" else None)
+        sv, sig_located, sig_info = signature_route(points, cal, cache_dir=cache_dir, progress=say, workers=workers)
+        if sv.verdict != "none":
+            v = dataclasses.replace(sv, fits=sv.fits + v.fits)
         else:
-            v = Verdict("none", None, v.fits + sfits, v.reason + "; " + sig_info["reason"])
-        say(f"  {sig_info['reason']}")
+            v = dataclasses.replace(v, fits=v.fits + sv.fits, reason=v.reason + "; " + sv.reason)
+        say(f"  {sv.reason}")
     extra = None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)

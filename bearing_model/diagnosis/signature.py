@@ -31,6 +31,7 @@ evidence. A candidate passes at ``p < ALPHA / n_candidates`` (Bonferroni).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -39,7 +40,8 @@ import numpy as np
 from scipy import stats
 
 from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRIOR_SD, Calibration, PointData,
-                      measured, predict, scored_mask)
+                      cell_gains, predict, residual, scored_mask)
+from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "group_test", "null_replicates", "fit_null",
            "signature_pvalues"]
@@ -49,25 +51,17 @@ ROLL_OFF_HZ = 8000.0  #: first-order sensor roll-off of one standard deviation [
 ALPHA = 0.01
 
 
-def _residual(p: PointData, pred: np.ndarray):
-    m = measured(p)
-    s = p.sig_meas
-    mdeb = np.where(p.is_order, np.sqrt(np.maximum(m * m - s * s, 0.0)), m)
-    var = np.where(p.is_order, 0.5 * s * s + p.sig_form ** 2, s * s + p.sig_form ** 2)
-    return mdeb - pred, np.maximum(var, 1e-300)
-
-
 def _cell_freq(p: PointData) -> np.ndarray:
     """Frequency [Hz] of every cell (order x frame speed; band centre; 0 for DC)."""
     wc = float(np.mean(p.sim_channels["cage_speed"])) / (2 * math.pi)
     ws = p.op.shaft_speed / (2 * math.pi)
     f = np.zeros(len(p.cells))
     for i, (ch, fr, o) in enumerate(p.cells):
+        band = band_limits(o)
         if isinstance(o, (int, np.integer)):
             f[i] = abs(int(o)) * (wc if fr == "cage" else ws)
-        elif isinstance(o, str) and o.startswith("band:"):
-            lo, hi = (float(x) for x in o[5:-2].split("-"))
-            f[i] = 0.5 * (lo + hi)
+        elif band is not None:
+            f[i] = 0.5 * (band[0] + band[1])
         elif o == "fwd1":
             f[i] = wc
     return f
@@ -75,30 +69,27 @@ def _cell_freq(p: PointData) -> np.ndarray:
 
 def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool = True):
     """Residual r, diagonal variance v and coherent directions U (columns) over the scored
-    cells of ``points`` (stacked), and the per-point slices."""
+    cells of ``points`` (stacked)."""
     rs, vs, sl = [], [], []
     cols: dict = {}
     n0 = 0
     for p in points:
         mask = scored_mask(p)
         pred = predict(p, cal)
-        r, v = _residual(p, pred)
+        r, v = residual(p, pred)
         rs.append(r[mask])
-        vs.append(v[mask])
+        vs.append(np.maximum(v[mask], 1e-300))
         n = int(mask.sum())
         sl.append(slice(n0, n0 + n))
 
         def put(name, vec):
             cols.setdefault(name, []).append((len(rs) - 1, vec[mask]))
 
-        g = np.array([cal.gains.get(c[0], cal.gains.get("cage_y" if c[0] == "cage_orbit" else "", 1.0))
-                      for c in p.cells])
+        g = cell_gains(p, cal)
         for name, d in p.form_dirs.items():
             put("form:" + name, g * d)
         for name, dc in (("traction", {"traction_scale": cal.traction_scale + TRACTION_PRIOR_SD}),
                          ("radial", {"radial_change": cal.radial_change + RADIAL_PRIOR_SD})):
-            import dataclasses
-
             put(name, predict(p, dataclasses.replace(cal, **dc)) - pred)
         ac = np.array([c[2] != "DC" for c in p.cells])
         for ch in GAIN_CHANNELS:
@@ -121,7 +112,7 @@ def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool
     for j, (name, parts) in enumerate(cols.items()):
         for k, vec in parts:
             U[sl[k], j] = vec
-    return r, v, U, list(cols), sl
+    return r, v, U
 
 
 class _Gls:
@@ -148,8 +139,7 @@ class GroupTest:
 
     id: str
     theta: float
-    delta: float      #: Q(r) - min Q(r - T), divided by phi
-    p: float          #: nominal p-value (half chi^2_1); see :func:`signature_pvalues` for the calibrated one
+    delta: float      #: Q(r) - min Q(r - T), divided by phi (its p-value: :func:`signature_pvalues`)
     phi: float
     n: int
     grid: np.ndarray | None = None     #: theta grid of the profile
@@ -158,10 +148,16 @@ class GroupTest:
     cells: list | None = None          #: (point label, cell) of the stacked cells
 
 
-def _template(points, cal, eid, th):
+def _template(points, cal, eid, th, base):
+    """Stacked change of the scored cells' prediction with candidate ``eid`` at ``th``;
+    ``base``: the calibrated nominal prediction of every point (:func:`_bases`)."""
     from .catalogue import change
 
-    return np.concatenate([(predict(p, cal, change(p, eid, th)) - predict(p, cal))[scored_mask(p)] for p in points])
+    return np.concatenate([(predict(p, cal, change(p, eid, th)) - b)[scored_mask(p)] for p, b in zip(points, base)])
+
+
+def _bases(points, cal) -> list:
+    return [predict(p, cal) for p in points]
 
 
 def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool = True,
@@ -171,7 +167,8 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     from .catalogue import effect
 
     use = [p for p in points if p.role in roles]
-    r, v, U, names, sl = covariance_factors(use, cal, roll_off)
+    r, v, U = covariance_factors(use, cal, roll_off)
+    base = _bases(use, cal)
     G = _Gls(v, U)
     q0 = G.q(r)
     phi = max(1.0, q0 / r.size)
@@ -180,15 +177,14 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     for eid in eids:
         lo, hi = effect(eid).bounds
         grid = np.unique(np.concatenate([np.linspace(lo, hi, n_grid), [0.0]]))
-        q = np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th)) for th in grid])
+        q = np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base)) for th in grid])
         k = int(np.argmin(q))
         d = (q0 - q[k]) / phi
-        pv = 0.5 * stats.chi2.sf(d, 1) if d > 0 else 1.0
         contrib = None
         if grid[k] != 0.0:
-            t = _template(use, cal, eid, grid[k])
+            t = _template(use, cal, eid, grid[k], base)
             contrib = t * G.solve(2.0 * r - t)
-        out.append(GroupTest(eid, float(grid[k]), float(d), float(pv), phi, r.size, grid, q / phi, contrib, cells))
+        out.append(GroupTest(eid, float(grid[k]), float(d), phi, r.size, grid, q / phi, contrib, cells))
     return out
 
 
@@ -196,9 +192,9 @@ def point_gain(points: list[PointData], cal: Calibration, eid: str, theta: float
     """Q(r) - Q(r - T(theta)) on ``points`` (any roles): > 0 when theta improves them."""
     if theta == 0.0 or not points:
         return 0.0
-    r, v, U, _, _ = covariance_factors(points, cal, roll_off)
+    r, v, U = covariance_factors(points, cal, roll_off)
     G = _Gls(v, U)
-    return G.q(r) - G.q(r - _template(points, cal, eid, theta))
+    return G.q(r) - G.q(r - _template(points, cal, eid, theta, _bases(points, cal)))
 
 
 # --- parametric-bootstrap null ----------------------------------------------------------------
@@ -236,25 +232,13 @@ def _null_spec(spec, rng):
 def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
     """A copy of ``p`` whose measurement is the engine run ``ch`` through the sensor nuisances
     ``nuis`` plus white noise of the recording's stated noise_rms."""
-    import dataclasses
-
     from .compare import _measured_features, _vector
     from .recording import Run
-    from .simcache import first_order_lowpass
+    from .simcache import sensor_chain
 
     t = ch["t"]
-    fs = 1.0 / float(t[1] - t[0])
-    th_c = np.concatenate([[0.0], np.cumsum(0.5 * (ch["cage_speed"][1:] + ch["cage_speed"][:-1]) * np.diff(t))])
-    out = {}
-    for name in p.run.channels:
-        if name not in ch:
-            continue
-        x = first_order_lowpass(np.asarray(ch[name], float), fs, nuis["fc"])
-        x = x * nuis["gain"].get(name, 1.0) + nuis["offset"].get(name, 0.0)
-        if name == "cage_y":
-            x = x + nuis["runout"] * np.cos(th_c + nuis["runout_phase"])
-        x = x + p.run.noise_rms.get(name, 0.0) * rng.standard_normal(x.size)
-        out[name] = x
+    out = sensor_chain(t, ch, [n for n in p.run.channels if n in ch], 1.0 / float(t[1] - t[0]), nuis["fc"],
+                       nuis["gain"], nuis["offset"], nuis["runout"], nuis["runout_phase"], p.run.noise_rms, rng)
     run = Run(p.run.name + "-null", t, out, {}, p.run.meta, p.run.conditions, p.run.noise_rms, [], None, None)
     measf, _ = _measured_features(run, p.spec.geometry.n_balls, float(np.mean(ch["cage_speed"])))
     missing = [c for c in p.cells if c not in measf.value]
@@ -372,28 +356,25 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
     (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) and the
     leave-one-training-point-out fits improve the left-out points. Returns
-    ``(verdict, fits, located, info)``: verdict "named" / "ambiguous" / "none" with the
-    :class:`.catalogue.Fit` list (``route`` "signature"), the located cells (largest shares
-    of Delta of the named or tied candidates) and a dict for the report."""
-    from .catalogue import EFFECT_IDS, Fit, compute_templates, effect
+    ``(verdict, located, info)``: a :class:`.catalogue.Verdict` "named" / "ambiguous" /
+    "none" whose fits are this route's (``route`` "signature"), the located cells (largest
+    shares of Delta of the named or tied candidates) and a dict for the report."""
+    from .catalogue import EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, ladder_values
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
     if workers and workers > 1:
-        from .catalogue import LADDER
         from .simcache import prefetch
 
         jobs = []
         for p in points:
             for eid in eids:
                 e = effect(eid)
-                for fct in LADDER:
-                    th = min(max(fct * e.ref, e.bounds[0]), e.bounds[1])
-                    if th != 0.0 and eid not in p.templates:
-                        try:
-                            jobs.append((e.spec_at(p.spec, th), p.op, p.window))
-                        except ValueError:
-                            pass
+                for th in ([] if eid in p.templates else ladder_values(e)):
+                    try:
+                        jobs.append((e.spec_at(p.spec, th), p.op, p.window))
+                    except ValueError:  # outside the engine's range: compute_templates skips the rung
+                        pass
             jobs += [(_null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0])), p.op, p.window)
                      for k in range(NULL_REPLICATES)]
         say(f"signature route: candidate templates and null replicates on {workers} processes")
@@ -410,7 +391,6 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     fits = []
     for g in tests:
         pval, nm = pv[g.id]
-        lo_b, hi_b = effect(g.id).bounds
         # profile interval in the null's dispersion: Q <= Qmin + 2.71 a (quasi-likelihood)
         ok = g.q <= g.q.min() + 2.71 * nm.a
         idx = np.nonzero(ok)[0]
@@ -436,7 +416,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})")
         if not held:
             why += "; with fewer than 4 operating points no point is held out, and this route names nothing"
-        return "none", fits, [], dict(info, reason=why)
+        return Verdict("none", None, fits, why), [], dict(info, reason=why)
     best = passing[0]
     lp = lambda f: -math.log10(max(f.signature_p, 1e-300))  # noqa: E731
     tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
@@ -450,11 +430,14 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             located.append({"channel": c[0], "frame": c[1], "order": c[2], "operating_point": lab,
                             "role": "train", "p": f.signature_p, "via": f"signature of {f.id}",
                             "share_of_delta": float(g.contrib[i] / max(np.sum(g.contrib), 1e-300))})
-    verdict = "ambiguous" if tied else "named"
     why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
            f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}, "
            f"leave-one-point-out gain {best.loo_gain:.1f}")
     if tied:
         why += f"; tied within {SIGNATURE_MARGIN:g} decade: {', '.join(f'{t.id} p {t.signature_p:.2g}' for t in tied)}"
-    return verdict, fits, located, dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
+    info = dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
+    if tied:
+        return (Verdict("ambiguous", None, fits, why, info["tied"], _separating(points, cal, best, tied[0])),
+                located, info)
+    return Verdict("named", best.id, fits, why), located, info
 

@@ -31,7 +31,7 @@ import numpy as np
 from ..parameters import BearingSpec, OperatingPoint
 from ..simulate import SimulationSettings, simulate
 
-__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir", "prefetch", "first_order_lowpass"]
+__all__ = ["HOUSING_MASS", "STARTUP", "simulate_channels", "default_cache_dir", "prefetch", "first_order_lowpass", "sensor_chain"]
 
 HOUSING_MASS = 1.0  #: rigid housing mass for the acceleration proxy [kg] (choice)
 STARTUP = 0.02  #: start-up discarded before the analysed window [s]
@@ -70,6 +70,24 @@ def first_order_lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
 
     b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
     return lfilter(b, a, x - x[0]) + x[0]
+
+
+def sensor_chain(t: np.ndarray, channels: dict, names, fs: float, fc: float, gains: dict, offsets: dict,
+                 runout: float, runout_phase: float, noise: dict, rng: np.random.Generator) -> dict:
+    """Engine channels as a sensor records them, channel by channel in the order of ``names``:
+    first-order low-pass at ``fc`` [Hz], gain, offset, a y-probe runout of amplitude
+    ``runout`` [m] at 1x cage (phase integrated from the ``cage_speed`` channel over ``t``
+    [s]), white noise of RMS ``noise[name]`` (0 where absent) drawn from ``rng``."""
+    cs = channels["cage_speed"]
+    th_c = np.concatenate([[0.0], np.cumsum(0.5 * (cs[1:] + cs[:-1]) * np.diff(t))])
+    out = {}
+    for name in names:
+        x = first_order_lowpass(np.asarray(channels[name], float), fs, fc)
+        x = x * gains.get(name, 1.0) + offsets.get(name, 0.0)
+        if name == "cage_y":
+            x = x + runout * np.cos(th_c + runout_phase)
+        out[name] = x + noise.get(name, 0.0) * rng.standard_normal(x.size)
+    return out
 
 
 def _key(spec: BearingSpec, op: OperatingPoint, startup: float, window: float, settings: SimulationSettings) -> str:
