@@ -77,3 +77,33 @@ def test_coherent_form_error_is_not_evidence_and_an_effect_is():
     ge = S.group_test([_point(meas_e, tmpl, form)], cal, ["gas_drag"], roll_off=False)[0]
     assert ge.delta > 15.0
     assert ge.theta == pytest.approx(20.0, abs=5.0)
+
+
+def test_member_departures_count_once_in_the_covariance():
+    """The members' systematic departures are coherent columns of U; the independent per-cell
+    variance of the signature test is noise + chaos (+ the form floor), not the members'
+    root-sum-square as well. Counted twice, the allowance takes the power of the test."""
+    rng = np.random.default_rng(5)
+    n = 1600
+    k = np.arange(n)
+    form = 2.0 * np.cos(2 * np.pi * k / 7.0)            # a member departing by up to 2 noise sd
+    tmpl = 0.25 * np.cos(2 * np.pi * k / 50.0 + 1.0)    # a template unlike it
+    cal = Calibration()
+    meas = 10.0 + form + 2.0 * tmpl + rng.standard_normal(n)
+
+    def pt(chaos):
+        p = _point(meas, tmpl, form)
+        p.sig_form = np.abs(form)  # what prepare_points gives the cell route: the members' RSS
+        p.chaos_var = chaos
+        return p
+
+    twice = S.group_test([pt(None)], cal, ["gas_drag"], roll_off=False)[0]
+    once = S.group_test([pt(np.zeros(n))], cal, ["gas_drag"], roll_off=False)[0]
+    # expected Delta at theta 20: (n / 2) 0.5^2 / v. Once, v = 1 + 0.5^2 (noise + the 5 %
+    # floor of 10): 160. Twice, v = 1 + 4 cos^2 and the mean of 1 / v is 1 / sqrt(5): ~90
+    assert once.delta > 100.0 and once.delta > 1.4 * twice.delta
+    assert once.theta == pytest.approx(20.0, abs=5.0)
+    # three times the member's departure is still no evidence with the leaner diagonal
+    null = _point(10.0 + 3.0 * form + rng.standard_normal(n), tmpl, form)
+    null.chaos_var = np.zeros(n)
+    assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0

@@ -128,6 +128,9 @@ class PointData:
     sim_channels: dict | None = None
     templates: dict = field(default_factory=dict)
     template_ref: dict = field(default_factory=dict)   #: effect id -> theta of its template run
+    #: per-cell residual variance from the chaotic whirl alone (two independent realisations:
+    #: the recording's and the nominal run's), estimated by :func:`.signature.ensure_chaos`
+    chaos_var: np.ndarray | None = None
 
     def index(self, cell) -> int:
         return self.cells.index(cell)
@@ -251,9 +254,7 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
             J_radial[k] = (ed["radial+10%"][k] - nom[k]).real / 0.10
             dev[names.index("radial+10%"), k] = 0.0
         # root-sum-square over the members: the truth departs in all of them at once
-        sig_form = np.sqrt(np.sum(dev ** 2, axis=0))
-        floor = np.array([SPEED_DC_FLOOR if c == ("cage_speed", "stationary", "DC") else FORM_FLOOR for c in cells])
-        sig_form = np.maximum(sig_form, floor * np.abs(mag(nom)))
+        sig_form = np.maximum(np.sqrt(np.sum(dev ** 2, axis=0)), form_floor(cells, nom, is_order))
         pd = PointData(run=run, spec=spec, op=op, label=point_label(op), window=window, cells=cells,
                        is_order=is_order, meas=_vector(measf, cells),
                        sig_meas=np.array([measf.sigma[c] for c in cells]), nom=nom, J_traction=J,
@@ -261,6 +262,13 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
                        form_dirs={n: d for n, d in zip(names, dev)})
         points.append(pd)
     return points, warns
+
+
+def form_floor(cells, nom: np.ndarray, is_order: np.ndarray) -> np.ndarray:
+    """Floor of the per-cell model-form allowance (module doc): ``FORM_FLOOR`` x the nominal
+    magnitude, ``SPEED_DC_FLOOR`` x it for the mean cage speed."""
+    rel = np.array([SPEED_DC_FLOOR if c == SPEED_DC else FORM_FLOOR for c in cells])
+    return rel * np.abs(np.where(is_order, np.abs(nom), nom.real))
 
 
 def choose_roles(points: list[PointData]) -> None:

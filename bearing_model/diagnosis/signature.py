@@ -12,9 +12,16 @@ Here the residual covariance over all scored cells of the training points is
 
     C = diag(v) + U U^T                                           (Kennedy & O'Hagan 2001)
 
-* ``v``: the per-cell variance of :func:`.compare.cell_z` (measurement noise + the per-cell
-  model-form allowance, which holds the chaotic part of the whirl: a fresh realisation of it
-  in every cell);
+* ``v``: the per-cell variance that is independent from cell to cell: measurement noise +
+  the chaotic part of the whirl (the recording and the nominal run are two realisations of
+  it), estimated from ``CHAOS_RUNS`` re-runs of the nominal model perturbed by
+  ``CHAOS_PERTURBATION`` in ``traction.scale`` (:func:`ensure_chaos`), floored at the
+  per-cell form floor of :func:`.compare.form_floor`. The per-cell allowance of the cell
+  route (sigma_form, the root-sum-square of the member departures) is *not* used here: the
+  members' systematic departures are the coherent columns of U, and counting them again as
+  independent per-cell variance would take most of the power of the test (measured on
+  ball_diameter_variation_1012 of the benchmark: the template's GLS norm was 7.2 with
+  sigma_form in ``v`` against 26 with the measurement noise alone);
 * ``U``: one column per coherent departure, the same coefficient at every point:
   every form-ensemble member (its departure from the nominal, i.e. a standard deviation of
   one such member), ``traction.scale`` +/- its prior sd, the radial clearance +/- its prior
@@ -40,7 +47,7 @@ import numpy as np
 from scipy import stats
 
 from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRIOR_SD, Calibration, PointData,
-                      cell_gains, predict, residual, scored_mask)
+                      cell_gains, form_floor, predict, residual, scored_mask)
 from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "group_test", "null_replicates", "fit_null",
@@ -49,6 +56,36 @@ __all__ = ["GroupTest", "NullModel", "covariance_factors", "group_test", "null_r
 GAIN_SD = 0.03  #: residual sensor-gain uncertainty after the calibration [-]
 ROLL_OFF_HZ = 8000.0  #: first-order sensor roll-off of one standard deviation [Hz]
 ALPHA = 0.01
+CHAOS_RUNS = 2  #: perturbed re-runs of the nominal model per point that estimate the chaotic variance
+CHAOS_PERTURBATION = 1e-6  #: relative perturbation of traction.scale of a chaos re-run [-]
+
+
+def chaos_specs(p: PointData) -> list:
+    """Specs of the chaos re-runs of point ``p`` (the nominal with traction.scale x (1 + k eps))."""
+    s = p.spec
+    return [s.replace(**{"traction.scale": s.traction.scale * (1.0 + k * CHAOS_PERTURBATION)})
+            for k in range(1, CHAOS_RUNS + 1)]
+
+
+def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
+    """Set ``p.chaos_var`` of every point: twice the sample variance of each cell (magnitude of
+    an order cell, value of a real cell) over the nominal run and its ``CHAOS_RUNS`` perturbed
+    re-runs (a perturbation far below any tolerance changes only the chaotic realisation).
+    A re-run that stops is left out; with none left the chaos variance is 0 (the form floor
+    remains)."""
+    from .compare import _sim_features, _vector
+    from .simcache import STARTUP, simulate_channels
+
+    for p in points:
+        if p.chaos_var is not None:
+            continue
+        mag = lambda v: np.where(p.is_order, np.abs(v), v.real)  # noqa: E731
+        runs = [mag(p.nom)]
+        for spec in chaos_specs(p):
+            ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
+            if ch["_status"] == "ok":
+                runs.append(mag(_vector(_sim_features(ch, p.spec.geometry.n_balls), p.cells)))
+        p.chaos_var = 2.0 * np.var(runs, axis=0, ddof=1) if len(runs) > 1 else np.zeros(len(p.cells))
 
 
 def _cell_freq(p: PointData) -> np.ndarray:
@@ -77,6 +114,10 @@ def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool
         mask = scored_mask(p)
         pred = predict(p, cal)
         r, v = residual(p, pred)
+        if p.chaos_var is not None:  # independent per-cell variance: noise + chaos (module doc)
+            s = p.sig_meas
+            noise = np.where(p.is_order, 0.5 * s * s, s * s)
+            v = noise + np.maximum(p.chaos_var, form_floor(p.cells, p.nom, p.is_order) ** 2)
         rs.append(r[mask])
         vs.append(np.maximum(v[mask], 1e-300))
         n = int(mask.sum())
@@ -267,7 +308,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     # cells) and on this module's tolerances: cached beside the engine runs
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
-               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 1,
+               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 2,
+               "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
                # the templates enter every replicate's test: a change of the catalogue's runs is a new null
                "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
                                                   for p in points for e in eids
@@ -377,10 +419,13 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                         pass
             jobs += [(_null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0])), p.op, p.window)
                      for k in range(NULL_REPLICATES)]
+            jobs += [(s, p.op, p.window) for s in chaos_specs(p)]
         say(f"signature route: candidate templates and null replicates on {workers} processes")
         prefetch(jobs, cache_dir, workers)
     for eid in eids:
         compute_templates(points, eid, cache_dir=cache_dir)
+    say("signature route: chaos re-runs of the nominal model")
+    ensure_chaos(points, cache_dir=cache_dir)
     tests = group_test(points, cal, eids)
     say(f"signature route: {NULL_REPLICATES} null replicates")
     nulls = null_replicates(points, eids, cache_dir=cache_dir)
