@@ -291,6 +291,39 @@ def test_template_ladder_is_piecewise_linear_in_theta():
         np.testing.assert_allclose(change(p, "e", th), want, err_msg=str(th))
 
 
+def test_profile_interval_is_not_quantised_to_the_grid():
+    """catalogue.profile_interval: on a parabolic profile sampled every 0.1 the interval ends
+    are the exact level crossings to within the chord error of a parabola (< 0.01 here), not
+    the last grid points inside; the hull of a profile that dips below the level twice; and
+    the grid end where the profile never rises above the level."""
+    from bearing_model.diagnosis.catalogue import profile_interval
+
+    g = np.linspace(-1.0, 1.0, 21)
+    lo, hi = profile_interval(g, 100.0 * (g - 0.13) ** 2, 2.71)
+    h = np.sqrt(2.71 / 100.0)
+    assert abs(lo - (0.13 - h)) < 0.01 and abs(hi - (0.13 + h)) < 0.01
+    assert lo < -0.0 and hi > 0.2  # beyond the grid points inside (0.0 and 0.2)
+    two = np.minimum((g + 0.5) ** 2, (g - 0.5) ** 2) * 100.0
+    lo2, hi2 = profile_interval(g, two, 1.0)
+    assert lo2 < -0.5 < 0.5 < hi2 and hi2 - lo2 < 1.3
+    assert profile_interval(g, np.zeros_like(g), 1.0) == (-1.0, 1.0)
+
+
+def test_jackknife_widening_of_an_interval():
+    """catalogue.jackknife_widen: theta +/- 1.645 x the jackknife standard error
+    sqrt((n - 1) / n x sum (theta_i - mean)^2) of the leave-one-point-out estimates, never
+    narrower than the profile interval, clipped to the bounds, unchanged with < 2 estimates."""
+    from bearing_model.diagnosis.catalogue import jackknife_widen
+
+    loo = [0.8, 1.0, 1.2, 1.0]
+    se = np.sqrt(3 / 4 * 0.08)
+    lo, hi = jackknife_widen((0.95, 1.05), 1.0, loo, (0.0, 10.0))
+    assert lo == pytest.approx(1.0 - 1.645 * se) and hi == pytest.approx(1.0 + 1.645 * se)
+    assert jackknife_widen((0.2, 3.0), 1.0, loo, (0.0, 10.0)) == (0.2, 3.0)
+    assert jackknife_widen((0.95, 1.05), 1.0, loo, (0.9, 10.0))[0] == 0.9
+    assert jackknife_widen((0.95, 1.05), 1.0, [1.3], (0.0, 10.0)) == (0.95, 1.05)
+
+
 def test_cache_survives_a_concurrent_writer_of_the_same_run(tmp_path, monkeypatch):
     """Two benchmark workers that compute the same engine run at once: the one that renames
     second must not find its temporary file renamed away by the first (a case failed with

@@ -331,6 +331,33 @@ def _profile(points, cal, eid, roles=("train",)):
     return grid[o], c[o]
 
 
+def profile_interval(grid: np.ndarray, q: np.ndarray, level: float) -> tuple:
+    """Interval of theta where the profile ``q`` (on the sorted ``grid``) is below ``level``:
+    from the first to the last grid point below it (the hull, if the profile dips below it
+    twice), each end moved out to the straight-line crossing of ``level`` with the next grid
+    point, so that the interval is not quantised to the grid step."""
+    idx = np.nonzero(q <= level)[0]
+    i, j = int(idx[0]), int(idx[-1])
+
+    def cross(a, b):  # a inside, b outside
+        return float(grid[a] + (level - q[a]) / (q[b] - q[a]) * (grid[b] - grid[a])) if q[b] > q[a] else float(grid[a])
+
+    return (cross(i, i - 1) if i > 0 else float(grid[i]), cross(j, j + 1) if j < grid.size - 1 else float(grid[j]))
+
+
+def jackknife_widen(interval: tuple, theta: float, th_loo: list, bounds: tuple) -> tuple:
+    """``interval`` widened to theta +/- 1.645 x the jackknife standard error of the
+    leave-one-point-out estimates ``th_loo`` (Efron & Stein 1981), inside ``bounds``: the
+    profile interval alone ignores template and model-form error, which differ from point
+    to point."""
+    nl = len(th_loo)
+    if nl < 2:
+        return interval
+    sj = math.sqrt((nl - 1) / nl * float(np.sum((np.array(th_loo) - np.mean(th_loo)) ** 2)))
+    lo_b, hi_b = bounds
+    return (max(lo_b, min(interval[0], theta - 1.645 * sj)), min(hi_b, max(interval[1], theta + 1.645 * sj)))
+
+
 @dataclass
 class Fit:
     """Fit of one candidate."""
@@ -388,9 +415,7 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
     th, cmin = float(grid[k]), float(c[k])
     null = _chi2(points, cal, None, 0.0)
     phi = _overdispersion(train, cal)
-    ok = c <= cmin + 2.71 * phi
-    idx = np.nonzero(ok)[0]
-    interval = (float(grid[idx[0]]), float(grid[idx[-1]]))
+    interval = profile_interval(grid, c, cmin + 2.71 * phi)
     dbic = (null - cmin) / phi - math.log(max(n, 2))
     lg = 0.0
     if located:
@@ -407,12 +432,7 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
             t2 = float(g2[int(np.argmin(c2))])
             th_loo.append(t2)
             loo += _chi2_point(p_out, cal, None, 0.0) - _chi2_point(p_out, cal, eid, t2)
-        # widen by the jackknife spread of the leave-one-point-out estimates (Efron & Stein
-        # 1981): the profile interval alone ignores template and model-form error
-        nl = len(th_loo)
-        sj = math.sqrt((nl - 1) / nl * float(np.sum((np.array(th_loo) - np.mean(th_loo)) ** 2)))
-        lo_b, hi_b = effect(eid).bounds
-        interval = (max(lo_b, min(interval[0], th - 1.645 * sj)), min(hi_b, max(interval[1], th + 1.645 * sj)))
+        interval = jackknife_widen(interval, th, th_loo, effect(eid).bounds)
     held = [p for p in points if p.role == "heldout"]
     hg = sum(_chi2_point(p, cal, None, 0.0) - _chi2_point(p, cal, eid, th) for p in held)
     return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)

@@ -218,7 +218,15 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     for eid in eids:
         lo, hi = effect(eid).bounds
         grid = np.unique(np.concatenate([np.linspace(lo, hi, n_grid), [0.0]]))
-        q = np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base)) for th in grid])
+        qof = lambda ths: np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base))  # noqa: E731
+                                    for th in ths])
+        q = qof(grid)
+        # refined between the minimum's neighbours, as the cell route's profile
+        k = int(np.argmin(q))
+        fine = np.linspace(grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)], 21)
+        grid, q = np.concatenate([grid, fine]), np.concatenate([q, qof(fine)])
+        o = np.argsort(grid, kind="stable")
+        grid, q = grid[o], q[o]
         k = int(np.argmin(q))
         d = (q0 - q[k]) / phi
         contrib = None
@@ -308,7 +316,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     # cells) and on this module's tolerances: cached beside the engine runs
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
-               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 2,
+               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 3,
                "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
                # the templates enter every replicate's test: a change of the catalogue's runs is a new null
                "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
@@ -401,7 +409,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     ``(verdict, located, info)``: a :class:`.catalogue.Verdict` "named" / "ambiguous" /
     "none" whose fits are this route's (``route`` "signature"), the located cells (largest
     shares of Delta of the named or tied candidates) and a dict for the report."""
-    from .catalogue import EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, ladder_values
+    from .catalogue import (EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, jackknife_widen,
+                            ladder_values, profile_interval)
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
@@ -437,15 +446,17 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     for g in tests:
         pval, nm = pv[g.id]
         # profile interval in the null's dispersion: Q <= Qmin + 2.71 a (quasi-likelihood)
-        ok = g.q <= g.q.min() + 2.71 * nm.a
-        idx = np.nonzero(ok)[0]
-        interval = (float(g.grid[idx[0]]), float(g.grid[idx[-1]]))
+        interval = profile_interval(g.grid, g.q, g.q.min() + 2.71 * nm.a)
         hg = point_gain(held, cal, g.id, g.theta) / g.phi
         loo = 0.0
         if pval < thr and len(train) >= 2:
+            th_loo = []
             for p_out in train:
                 g2 = group_test([q for q in train if q is not p_out], cal, [g.id])[0]
+                th_loo.append(g2.theta)
                 loo += point_gain([p_out], cal, g.id, g2.theta) / g.phi
+            # as the cell route: the profile interval widened by the jackknife spread
+            interval = jackknife_widen(interval, g.theta, th_loo, effect(g.id).bounds)
         f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
                 float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
                 signature_threshold=thr)
