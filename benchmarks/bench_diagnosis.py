@@ -10,18 +10,18 @@ diagnosis runs blind on the recording folder. Engine runs are cached (``--cache`
 nominal model, its form ensemble and the candidate templates are computed once.
 
 Last full run (2026-12-16, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
-1597 s on the study runner, two local workers, truth runs cached, candidate templates and
-null replicates computed in the run):
+1917 s on the study runner, two local workers, truth runs cached, candidate templates, chaos
+re-runs and null replicates computed in the run):
 
-    locate 15/22, top-1 14/22 (one more case named wrongly: thermal_contraction_1005 as
-    land_damping), top-3 14/22, parameter within 20 % 10/14, interval coverage
-    10/14, false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2;
+    locate 16/22, top-1 15/22 (one more case named wrongly: thermal_contraction_1005 as
+    land_damping), top-3 15/22, parameter within 20 % 11/15, interval coverage
+    10/15, false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2;
     held-out NRMSE gain in the located cells median 0.76 (>= 30 % in 9/11), no held-out
-    channel worse by > 5 % in 7/14.
+    channel worse by > 5 % in 7/15.
     Named through the whole-signature route (bearing_model.diagnosis.signature):
-    traction_change_1011, ball_diameter_variation_1013, misalignment_1016, gravity_1020.
-    Answered "none": pocket_wear 2/2, cage_imbalance 2/2, ball_diameter_variation_1012,
-    traction_change_1010, gravity_1021 (p 3e-9 but its held-out and leave-one-point-out
+    traction_change_1011, ball_diameter_variation_1012 and _1013, misalignment_1016,
+    gravity_1020. Answered "none": pocket_wear 2/2, cage_imbalance 2/2,
+    traction_change_1010, gravity_1021 (p 2.5e-4 but its held-out and leave-one-point-out
     gains are negative). The same code without the route, same day: top-1 10/22, locate 13/22.
     C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no case
     meets all of C1-C4.
