@@ -130,8 +130,12 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
           f"- offsets [m]: {', '.join(f'{k} {v:.3g}' for k, v in c['offsets_m'].items()) or 'none'}",
           f"- delay: {c['delay']}; probe runout: {c['probe_runout']}",
           f"- housing acceleration proxy: a = -(F - mean F) / m_h with m_h = {HOUSING_MASS} kg (a choice)", ""]
-    L += ["## Located mismatch", "", f"{len(res['located'])} cells discovered (BH q = {loc.q:g}).", "",
-          "| channel | frame | order/band | points | sum -log10 p |", "|---|---|---|---|---|"]
+    n_bh = sum(1 for d in res["located"] if not d.get("via"))
+    L += ["## Located mismatch", "", f"{n_bh} cells discovered (BH q = {loc.q:g})."
+          + (" The located cells of this verdict are the signature cells below (whole-signature route)."
+             if n_bh == 0 and res["located"] else ""), ""]
+    if res["located_summary"]:
+        L += ["| channel | frame | order/band | points | sum -log10 p |", "|---|---|---|---|---|"]
     for d in res["located_summary"]:
         L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['n_points']} | {d['sum_log10p']:.1f} |")
     sr = res.get("signature_route")
@@ -160,6 +164,8 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                     L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['operating_point']} | "
                              f"{100 * d['share_of_delta']:.0f} % |")
     L += ["", "## Candidates (ranked)", "",
+          "Delta BIC is the cell route's; for candidates of the whole-signature route the column holds "
+          "their GLS Delta (section above).", "",
           "| id | Delta BIC | LOO chi2 gain | located chi2 explained | value | 90 % interval | unit | passes |",
           "|---|---|---|---|---|---|---|---|"]
     for f in res["candidates"]:
