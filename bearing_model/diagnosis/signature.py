@@ -50,7 +50,7 @@ from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRI
                       cell_gains, form_floor, predict, residual, scored_mask)
 from .features import band_limits
 
-__all__ = ["GroupTest", "NullModel", "covariance_factors", "group_test", "null_replicates", "fit_null",
+__all__ = ["GroupTest", "NullModel", "covariance_factors", "ensure_chaos", "group_test", "null_replicates", "fit_null",
            "signature_pvalues"]
 
 GAIN_SD = 0.03  #: residual sensor-gain uncertainty after the calibration [-]
