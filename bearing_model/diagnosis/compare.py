@@ -48,7 +48,8 @@ from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "ENSEMBLE", "PointData", "Calibration",
-           "point_label", "prepare_points", "calibrate", "predict", "cell_z", "choose_roles"]
+           "point_label", "prepare_points", "calibrate", "predict", "cell_z", "choose_roles", "cell_values",
+           "form_floor", "residual"]
 
 MAX_WINDOW = 0.08  #: longest analysed window [s]
 FORM_FLOOR = 0.05  #: relative floor of the model-form uncertainty [-]
@@ -245,8 +246,8 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
         # order coefficient drifts over the window): expressed along the nominal phase
         J = magnitude_change(nom, ed["traction0.85"], ed["traction1.15"], is_order0) / (0.30 * spec.traction.scale)
         is_order = np.array([c[1] in ("cage", "shaft") for c in cells])
-        mag = lambda v: np.where(is_order, np.abs(v), v.real)  # noqa: E731
-        dev = np.array([mag(v) - mag(nom) for n, v in ens if not n.startswith("traction")])
+        dev = np.array([cell_values(v, is_order) - cell_values(nom, is_order) for n, v in ens
+                        if not n.startswith("traction")])
         names = [n for n, _ in ens if not n.startswith("traction")]
         J_radial = np.zeros(len(cells), dtype=complex)
         if SPEED_DC in cells:  # calibrated through the mean cage speed: not a form allowance there
@@ -264,11 +265,17 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
     return points, warns
 
 
+def cell_values(v: np.ndarray, is_order: np.ndarray) -> np.ndarray:
+    """Compared value of every cell of the complex cell vector ``v``: the magnitude of an order
+    cell, the real value of a real cell (DC, band)."""
+    return np.where(is_order, np.abs(v), v.real)
+
+
 def form_floor(cells, nom: np.ndarray, is_order: np.ndarray) -> np.ndarray:
     """Floor of the per-cell model-form allowance (module doc): ``FORM_FLOOR`` x the nominal
     magnitude, ``SPEED_DC_FLOOR`` x it for the mean cage speed."""
     rel = np.array([SPEED_DC_FLOOR if c == SPEED_DC else FORM_FLOOR for c in cells])
-    return rel * np.abs(np.where(is_order, np.abs(nom), nom.real))
+    return rel * np.abs(cell_values(nom, is_order))
 
 
 def choose_roles(points: list[PointData]) -> None:
@@ -324,15 +331,14 @@ def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> 
         c = c + cal.radial_change * p.J_radial
     if extra is not None:
         c = c + extra
-    v = np.where(p.is_order, np.abs(c), c.real)
-    v = v * cell_gains(p, cal)
+    v = cell_values(c, p.is_order) * cell_gains(p, cal)
     off = np.array([cal.offsets.get(cell[0], 0.0) if cell[2] == "DC" else 0.0 for cell in p.cells])
     return v + off
 
 
 def measured(p: PointData) -> np.ndarray:
     """Measured cell values (magnitude for order cells)."""
-    return np.where(p.is_order, np.abs(p.meas), p.meas.real)
+    return cell_values(p.meas, p.is_order)
 
 
 def cell_z(p: PointData, pred: np.ndarray) -> np.ndarray:
@@ -344,15 +350,17 @@ def cell_z(p: PointData, pred: np.ndarray) -> np.ndarray:
     return r / np.maximum(np.sqrt(var), 1e-300)
 
 
-def residual(p: PointData, pred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residual(p: PointData, pred: np.ndarray, form_var: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Residual of every cell and its variance (the numerator and the squared denominator of
     :func:`cell_z`): the debiased measured amplitude minus the prediction for order cells
     (noise power 0.5 sigma_meas^2 of a magnitude), the value minus the prediction for real
-    cells, each with the model-form allowance sigma_form^2 added."""
+    cells, each with a per-cell model-form variance added: ``form_var``, by default the
+    allowance sigma_form^2."""
     m = measured(p)
     s = p.sig_meas
+    fv = p.sig_form ** 2 if form_var is None else form_var
     mdeb = np.where(p.is_order, np.sqrt(np.maximum(m * m - s * s, 0.0)), m)
-    var = np.where(p.is_order, 0.5 * s * s + p.sig_form ** 2, s * s + p.sig_form ** 2)
+    var = np.where(p.is_order, 0.5 * s * s + fv, s * s + fv)
     return mdeb - pred, var
 
 

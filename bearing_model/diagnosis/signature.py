@@ -47,7 +47,7 @@ import numpy as np
 from scipy import stats
 
 from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRIOR_SD, Calibration, PointData,
-                      cell_gains, form_floor, predict, residual, scored_mask)
+                      cell_gains, cell_values, form_floor, predict, residual, scored_mask)
 from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "ensure_chaos", "group_test", "null_replicates", "fit_null",
@@ -79,12 +79,11 @@ def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
     for p in points:
         if p.chaos_var is not None:
             continue
-        mag = lambda v: np.where(p.is_order, np.abs(v), v.real)  # noqa: E731
-        runs = [mag(p.nom)]
+        runs = [cell_values(p.nom, p.is_order)]
         for spec in chaos_specs(p):
             ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
             if ch["_status"] == "ok":
-                runs.append(mag(_vector(_sim_features(ch, p.spec.geometry.n_balls), p.cells)))
+                runs.append(cell_values(_vector(_sim_features(ch, p.spec.geometry.n_balls), p.cells), p.is_order))
         p.chaos_var = 2.0 * np.var(runs, axis=0, ddof=1) if len(runs) > 1 else np.zeros(len(p.cells))
 
 
@@ -113,11 +112,10 @@ def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool
     for p in points:
         mask = scored_mask(p)
         pred = predict(p, cal)
-        r, v = residual(p, pred)
-        if p.chaos_var is not None:  # independent per-cell variance: noise + chaos (module doc)
-            s = p.sig_meas
-            noise = np.where(p.is_order, 0.5 * s * s, s * s)
-            v = noise + np.maximum(p.chaos_var, form_floor(p.cells, p.nom, p.is_order) ** 2)
+        # independent per-cell variance: noise + chaos (module doc); without a chaos estimate
+        # (ensure_chaos not run) the cell route's allowance
+        r, v = residual(p, pred, None if p.chaos_var is None else
+                        np.maximum(p.chaos_var, form_floor(p.cells, p.nom, p.is_order) ** 2))
         rs.append(r[mask])
         vs.append(np.maximum(v[mask], 1e-300))
         n = int(mask.sum())
