@@ -316,19 +316,21 @@ def _chi2_profiled(points, cal, eid, theta, roles=("train",)) -> float:
     return best
 
 
+def refined_profile(grid: np.ndarray, f) -> tuple[np.ndarray, np.ndarray]:
+    """The profile ``f(theta)`` on ``grid``, refined by 21 points between the neighbours of its
+    minimum; returns (theta, f) sorted by theta (shared by the cell and signature routes)."""
+    q = np.array([f(th) for th in grid])
+    k = int(np.argmin(q))
+    fine = np.linspace(grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)], 21)
+    grid, q = np.concatenate([grid, fine]), np.concatenate([q, [f(th) for th in fine]])
+    o = np.argsort(grid, kind="stable")
+    return grid[o], q[o]
+
+
 def _profile(points, cal, eid, roles=("train",)):
-    e = effect(eid)
-    lo, hi = e.bounds
+    lo, hi = effect(eid).bounds
     grid = np.unique(np.concatenate([np.linspace(lo, hi, 61), [0.0]]))
-    c = np.array([_chi2_profiled(points, cal, eid, th, roles) for th in grid])
-    k = int(np.argmin(c))
-    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-    fine = np.linspace(a, b, 21)
-    cf = np.array([_chi2_profiled(points, cal, eid, th, roles) for th in fine])
-    grid = np.concatenate([grid, fine])
-    c = np.concatenate([c, cf])
-    o = np.argsort(grid)
-    return grid[o], c[o]
+    return refined_profile(grid, lambda th: _chi2_profiled(points, cal, eid, th, roles))
 
 
 def profile_interval(grid: np.ndarray, q: np.ndarray, level: float) -> tuple:

@@ -203,7 +203,7 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
                roles=("train",), n_grid: int = 41) -> list:
     """Whole-signature test of every candidate in ``eids`` on the points with ``roles``
     (module doc). The templates must have been computed (:func:`.catalogue.compute_templates`)."""
-    from .catalogue import effect
+    from .catalogue import effect, refined_profile
 
     use = [p for p in points if p.role in roles]
     r, v, U = covariance_factors(use, cal, roll_off)
@@ -216,15 +216,7 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     for eid in eids:
         lo, hi = effect(eid).bounds
         grid = np.unique(np.concatenate([np.linspace(lo, hi, n_grid), [0.0]]))
-        qof = lambda ths: np.array([q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base))  # noqa: E731
-                                    for th in ths])
-        q = qof(grid)
-        # refined between the minimum's neighbours, as the cell route's profile
-        k = int(np.argmin(q))
-        fine = np.linspace(grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)], 21)
-        grid, q = np.concatenate([grid, fine]), np.concatenate([q, qof(fine)])
-        o = np.argsort(grid, kind="stable")
-        grid, q = grid[o], q[o]
+        grid, q = refined_profile(grid, lambda th: q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base)))
         k = int(np.argmin(q))
         d = (q0 - q[k]) / phi
         contrib = None
