@@ -35,6 +35,25 @@ dozen columns), with T_e the template ladder of :mod:`.catalogue`. Under "model 
 form error" Delta_e is a (half) chi^2_1; it is divided by the overdispersion
 phi = max(1, Q(r) / N) so that a covariance that is too small everywhere does not make
 evidence. A candidate passes at ``p < ALPHA / n_candidates`` (Bonferroni).
+
+Known property of the templates (measured, left as it is). The residual is taken against
+the nominal run, r = m - c_nom, and the catalogue's rungs T_k = c(theta_k) - c_nom hold the
+same chaotic realisation of the nominal run with the other sign. In a chaos-dominated cell
+a fit along them explains part of the residual with itself (E|r - a T_k|^2 = s^2 (1 + a^2 +
+(1 - a)^2), smallest at a = 1/2), so Delta is inflated on every recording, with or without
+an effect. The bootstrap null carries the same inflation, which keeps the test valid but
+costs power: on the benchmark's controls the null means of ten candidates were 7-77
+against 0.5 for a half-chi^2_1. Rebasing the rungs on the mean of the chaos re-runs
+(|c(theta_k)| minus that mean, in magnitudes) removes it: those null means fell to 0.8-15,
+and the p-values of the five effects this route names fell by 0-9 decades
+(misalignment_1016 4e-7 -> 3e-15, traction_change_1011 3e-10 -> 2e-19). But the controls'
+p-values then fell below the null's quantiles too often (p < 0.01 in 4.7 % of 660,
+12 below the Bonferroni threshold against 0.6 expected; mostly misalignment, traction change
+and gravity): the truth's form errors project onto those templates in directions the null's
+form tolerances do not sample, and the inflation had hidden that. Not adopted, because it
+would make the reported p-values anti-conservative without naming any more cases (same
+benchmark: 15/22 named, one control named). The next step there is a null whose form
+tolerances span those directions.
 """
 from __future__ import annotations
 
