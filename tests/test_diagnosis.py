@@ -376,3 +376,26 @@ def test_prefetch_computes_the_runs_a_serial_call_then_reads(tmp_path):
         b = simcache.simulate_channels(spec, o, w, cache_dir=tmp_path / "serial")
         for ch in ("cage_y", "cage_speed", "outer_ring_accel_y"):
             np.testing.assert_allclose(a[ch], b[ch], rtol=1e-9, atol=1e-12 * float(np.max(np.abs(b[ch]))), err_msg=ch)
+
+
+def test_score_counts_the_signature_p_values_of_the_controls():
+    """The calibration lines of the benchmark table: on controls, every candidate's p-value of
+    the whole-signature route is counted against 0.05, 0.01 and the route's threshold (the
+    expected count below the threshold is the sum of the thresholds); effect cases and
+    controls on which the route did not run are not counted."""
+    from bearing_model.diagnosis.benchmark import score_cases
+
+    def ctrl(ps, thr=0.01 / 11):
+        r = {"name": "c", "effect": None, "expected": "none", "verdict": "none", "named": None,
+             "false_discovery": False, "C1": False, "C2": False, "C3": False, "C4": False}
+        if ps is not None:
+            r.update(signature_p={f"e{i}": p for i, p in enumerate(ps)}, signature_threshold_p=thr)
+        return r
+
+    rows = [ctrl([0.5, 0.04, 0.005, 1e-4]), ctrl([0.2, 0.009, 0.3]), ctrl(None),
+            dict(ctrl([1e-9]), effect="gas_drag", expected="gas_drag", top1=True, top3=True, located_right=True)]
+    s = score_cases(rows)
+    assert s["ctrl_sig_p_below_0.05"][:2] == (4, 7)
+    assert s["ctrl_sig_p_below_0.01"][:2] == (3, 7)
+    assert s["ctrl_sig_p_below_threshold"][:2] == (1, 7)
+    assert s["ctrl_sig_p_expected_below_thr"] == pytest.approx(7 * 0.01 / 11)

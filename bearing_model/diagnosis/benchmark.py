@@ -472,6 +472,10 @@ def _score(rec, v) -> dict:
             out["param_covered"] = lo <= rec["theta"] <= hi
         out["heldout_nrmse"] = v.get("nrmse", {})
     out["false_discovery"] = rec["effect"] is None and got != "none"
+    sr = v.get("signature_route")
+    if sr:  # the whole-signature route ran: its p-values, for the calibration check on controls
+        out["signature_p"] = dict(sr["p"])
+        out["signature_threshold_p"] = sr["threshold_p"]
     return out
 
 
@@ -521,6 +525,16 @@ def score_cases(rows: list) -> dict:
     worst = [w for w in worst if w is not None]
     k = sum(w >= -0.05 for w in worst)
     s["heldout_no_channel_worse_5pct"] = (k, len(worst), wilson(k, len(worst)))
+    # calibration of the whole-signature route's bootstrap null: on controls, the fraction of
+    # its p-values (every candidate of every control on which it ran) below a level should be
+    # that level; the count below the route's threshold should be ~ n x threshold
+    ps = [(p, r["signature_threshold_p"]) for r in ctrl if r.get("signature_p") for p in r["signature_p"].values()]
+    for lev in (0.05, 0.01):
+        k = sum(p < lev for p, _ in ps)
+        s[f"ctrl_sig_p_below_{lev:g}"] = (k, len(ps), wilson(k, len(ps)))
+    k = sum(p < t for p, t in ps)
+    s["ctrl_sig_p_below_threshold"] = (k, len(ps), wilson(k, len(ps)))
+    s["ctrl_sig_p_expected_below_thr"] = float(sum(t for _, t in ps))
     conc = [r for r in eff if r["C1"] and r["C2"] and r["C3"] and r["C4"]]
     s["fully_concealed_cases"] = len(conc)
     s["skipped_cases_engine_stopped"] = len(skipped)
