@@ -25,6 +25,10 @@ re-runs and null replicates computed in the run):
     gains are negative). The same code without the route, same day: top-1 10/22, locate 13/22.
     C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no case
     meets all of C1-C4.
+    30 fresh controls (seeds 5060-5089, 2026-12-17, same code): 0 false discoveries; their
+    330 whole-signature p-values: 3.3 % below 0.05, 0.61 % below 0.01, none below the
+    route's threshold (the 60 controls above: 3.8 %, 0.76 %, 1). The table now prints these
+    counts (``ctrl_sig_p_*``).
 
 C4 is the feature-space oracle with the model-form allowance and a chaos-null run (see
 bearing_model.diagnosis.benchmark); the noise-only oracle of earlier runs is recorded as
