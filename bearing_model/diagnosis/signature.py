@@ -48,17 +48,19 @@ against 0.5 for a half-chi^2_1. Rebasing the rungs on the mean of the chaos re-r
 and the p-values of the five effects this route names fell by 0-9 decades
 (misalignment_1016 4e-7 -> 3e-15, traction_change_1011 3e-10 -> 2e-19). But the controls'
 p-values then fell below the null's quantiles too often (p < 0.01 in 4.7 % of 660,
-12 below the Bonferroni threshold against 0.6 expected; mostly misalignment, traction change
-and gravity). Not adopted, because it would make the reported p-values anti-conservative
-without naming any more cases (same benchmark: 15/22 named, one control named). The cause
-is the integrator, the one form difference of the benchmark's truth outside the null's
-tolerances (its strips, clearances, traction and sensor roll-off are inside them). The null
+12 below the Bonferroni threshold against 0.6 expected; mostly misalignment, traction change,
+cage imbalance and gravity). Not adopted, because it would make the reported p-values
+anti-conservative without naming any more cases (same benchmark: 15/22 named, one control
+named). Most of the cause, as measured, is the integrator, the one form difference of the
+benchmark's truth outside the null's tolerances (its strips, clearances, traction and
+sensor roll-off are inside them). The null
 replicates are computed at the nominal run's tolerance (rtol 1e-6) and share its numerical
 error, which a recording of an exact process does not. Measured on 20 controls with the
 rebased rungs and fresh null draws (other seeds than the route's): with the replicates at
 rtol 1e-6, 8.6 % of the 220 p-values were below 0.05, 3.6 % below 0.01, 3 below the
-threshold; with them at rtol 1e-7, 6.4 %, 0.91 % and none. The next step is a null, and a member of U, that carry
-the nominal's numerical error; the rebased rungs can then be adopted.
+threshold; with them at rtol 1e-7, 6.4 %, 0.91 % and none (one draw set each). The next
+step is a null, and a member of U, that carry the nominal's numerical error; the rebased
+rungs can then be adopted.
 """
 from __future__ import annotations
 
