@@ -53,9 +53,9 @@ cage imbalance and gravity). Not adopted, because it would make the reported p-v
 anti-conservative without naming any more cases (same benchmark: 15/22 named, one control
 named). Most of the cause, as measured, is the integrator, the one form difference of the
 benchmark's truth outside the null's tolerances (its strips, clearances, traction and
-sensor roll-off are inside them). The null
-replicates are computed at the nominal run's tolerance (rtol 1e-6) and share its numerical
-error, which a recording of an exact process does not. Measured on 20 controls with the
+sensor roll-off are inside them). The null replicates are computed at the nominal run's
+tolerance (rtol 1e-6) and share its numerical error, which a recording of an exact process
+does not. Measured on 20 controls with the
 rebased rungs and fresh null draws (other seeds than the route's): with the replicates at
 rtol 1e-6, 8.6 % of the 220 p-values were below 0.05, 3.6 % below 0.01, 3 below the
 threshold; with them at rtol 1e-7, 6.4 %, 0.91 % and none (one draw set each). The next
