@@ -176,6 +176,19 @@ def test_features_orders_and_runout():
         assert abs(g.value[("cage_orbit", "cage", "fwd1")]) < 0.02e-6
 
 
+def test_features_without_noise_levels_have_the_same_values():
+    rng = np.random.default_rng(3)
+    fs, n = 50000.0, 4000
+    t = np.arange(n) / fs
+    sig = {c: rng.standard_normal(n) for c in ("cage_y", "cage_z", "cage_speed", "friction_torque",
+                                               "outer_ring_accel_y", "outer_ring_accel_z")}
+    a = extract_features(t, sig, np.full(n, 600.0), np.full(n, 1500.0))
+    b = extract_features(t, sig, np.full(n, 600.0), np.full(n, 1500.0), noise=False)
+    assert a.value.keys() == b.value.keys() and len(a.value) > 100
+    assert all(a.value[c] == b.value[c] for c in a.value)
+    assert len(a.sigma) == len(a.value) and b.sigma == {}
+
+
 def test_feature_noise_level_matches_white_noise():
     rng = np.random.default_rng(0)
     fs, n = 50000.0, 4000

@@ -161,7 +161,7 @@ def _oracle_snr(folder, runs, feats, cache_dir) -> tuple[float, dict, float]:
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir)
     total, per, chaos_var = 0.0, {}, 0.0
     for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
-        f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"])
+        f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
         acc = 0.0
         for i, cell in enumerate(p.cells):
             if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:
@@ -232,9 +232,9 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
 
     c2_sync = []
     for _, w, wo, nom, _null in runs:
-        fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"])
-        fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"])
-        fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"])
+        fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"], noise=False)
+        fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"], noise=False)
+        fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"], noise=False)
         feats.append((fw, fo))
         for ch in BASE_NOISE:
             if (ch, "stationary", "DC") not in fw.value:

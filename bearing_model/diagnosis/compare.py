@@ -150,7 +150,8 @@ def _vector(fs: FeatureSet, cells) -> np.ndarray:
 
 
 def _sim_features(ch: dict, n_balls: int) -> FeatureSet:
-    return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls)
+    """Features of an engine run's channels (values only: no noise levels)."""
+    return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False)
 
 
 def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[FeatureSet, list]:

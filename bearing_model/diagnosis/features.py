@@ -121,7 +121,7 @@ def _band_rms(x: np.ndarray, fs: float, lo: float, hi: float) -> float:
 
 
 def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft_speed: np.ndarray,
-                     n_balls: int = 10) -> FeatureSet:
+                     n_balls: int = 10, noise: bool = True) -> FeatureSet:
     """Features of one record.
 
     Args:
@@ -129,6 +129,8 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
         signals: channel name -> samples (SI); any subset of the standard channels.
         cage_speed, shaft_speed: angular speeds [rad/s] that define the cage and shaft phases.
         n_balls: Z (for the envelope order Z).
+        noise: estimate the noise levels (``sigma``); False leaves ``sigma`` empty (engine
+            runs, whose cells are compared by value only: about 2.5 x faster).
     """
     t = np.asarray(t, float)
     n = t.size
@@ -148,22 +150,25 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             continue
         x = np.asarray(signals[ch], float)
         m = float(np.mean(x))
-        bm = np.array([x[b].mean() for b in blocks])
         fsz.value[(ch, "stationary", "DC")] = m
-        fsz.sigma[(ch, "stationary", "DC")] = float(np.std(bm, ddof=1) / 2.0)
+        if noise:
+            bm = np.array([x[b].mean() for b in blocks])
+            fsz.sigma[(ch, "stationary", "DC")] = float(np.std(bm, ddof=1) / 2.0)
         xa = x - m
         for lo, hi in BANDS:
             if hi > 0.5 * fs:
                 continue
             cell = (ch, "stationary", f"band:{lo:g}-{hi:g}Hz")
             fsz.value[cell] = _band_rms(xa, fs, lo, hi)
-            br = np.array([_band_rms(xa[b], fs, lo, hi) for b in blocks])
-            fsz.sigma[cell] = float(np.std(br, ddof=1) / 2.0)
+            if noise:
+                br = np.array([_band_rms(xa[b], fs, lo, hi) for b in blocks])
+                fsz.sigma[cell] = float(np.std(br, ddof=1) / 2.0)
         for frame, th, orders in (("cage", th_c, CAGE_ORDERS), ("shaft", th_s, SHAFT_ORDERS)):
             co = _order_coeffs(xa, th, orders, w, False)
             for k, c in co.items():
                 fsz.value[(ch, frame, k)] = c
-                fsz.sigma[(ch, frame, k)] = _noise_at(xa, th, k, w, False)
+                if noise:
+                    fsz.sigma[(ch, frame, k)] = _noise_at(xa, th, k, w, False)
         if ch.startswith("outer_ring_accel"):
             # envelope at the ball-pass order Z (BPFO, outer ring fixed): band 2-10 kHz
             X = np.fft.rfft(xa)
@@ -174,17 +179,20 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             for q in (1, 2):
                 cell = (ch, "cage", f"env:{q * n_balls}")
                 fsz.value[cell] = _order_coeffs(env, th_c, [q * n_balls], w, False)[q * n_balls]
-                fsz.sigma[cell] = _noise_at(env, th_c, q * n_balls, w, False)
+                if noise:
+                    fsz.sigma[cell] = _noise_at(env, th_c, q * n_balls, w, False)
     if "cage_y" in signals and "cage_z" in signals:
         r = np.asarray(signals["cage_y"], float) + 1j * np.asarray(signals["cage_z"], float)
         r = r - r.mean()
         co = _order_coeffs(r, th_c, ORBIT_ORDERS, w, True)
         for k, c in co.items():
             fsz.value[("cage_orbit", "cage", k)] = c
-            fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, th_c, k, w, True)
+            if noise:
+                fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, th_c, k, w, True)
         cell = ("cage_orbit", "cage", "fwd1")
         fsz.value[cell] = co[1] - np.conj(co[-1])
-        fsz.sigma[cell] = math.sqrt(2.0) * fsz.sigma[("cage_orbit", "cage", 1)]
+        if noise:
+            fsz.sigma[cell] = math.sqrt(2.0) * fsz.sigma[("cage_orbit", "cage", 1)]
     return fsz
 
 
