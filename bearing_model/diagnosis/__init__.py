@@ -21,6 +21,8 @@ module              responsibility
                     template against the residuals with a correlated model-form covariance
                     (diagonal + coherent form, traction, gain, offset, roll-off directions),
                     p-values from a parametric-bootstrap null of the nominal model
+``bandwidth``       the named effect's parameter refitted with the sensor cut-off profiled
+                    (the recordings state no bandwidth; no new engine run)
 ``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
                     shaped library of the synchronously averaged residual (a fitted term,
                     not a named effect)

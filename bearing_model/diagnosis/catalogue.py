@@ -214,7 +214,9 @@ def change(p: PointData, eid: str, theta: float) -> np.ndarray:
     return cs[-2] + w * (cs[-1] - cs[-2])
 
 
-def _template_run(p: PointData, eid: str, theta: float, cache_dir) -> np.ndarray:
+def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: float | None = None) -> np.ndarray:
+    """c(theta) - c_nom of point ``p`` (``p.nom`` is c_nom); ``cutoff_hz``: the run's channels
+    pass a sensor low-pass first (:mod:`.bandwidth`)."""
     from .compare import _sim_features, _vector
 
     try:
@@ -224,7 +226,7 @@ def _template_run(p: PointData, eid: str, theta: float, cache_dir) -> np.ndarray
         return None
     if ch["_status"] != "ok":
         return None
-    fs = _sim_features(ch, p.spec.geometry.n_balls)
+    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz)
     ref = _vector(fs, p.cells)
     drift = abs(fs.meta["cage_speed_mean"] - float(np.mean(p.sim_channels["cage_speed"]))) * p.window
     if drift > PHASE_DRIFT_MAX:
@@ -381,6 +383,9 @@ class Fit:
     route: str = "cells"
     signature_p: float | None = None
     signature_threshold: float | None = None
+    #: first-order sensor cut-off [Hz] profiled with theta (:mod:`.bandwidth`); inf: no roll-off
+    #: fits better; None: not profiled
+    sensor_cutoff_hz: float | None = None
 
     @property
     def passes(self) -> bool:
@@ -400,7 +405,10 @@ class Fit:
                                       "unit": e.unit},
                 "passes": bool(self.passes), "route": self.route,
                 **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold)}
-                   if self.route == "signature" else {})}
+                   if self.route == "signature" else {}),
+                **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
+                                                                         if math.isfinite(self.sensor_cutoff_hz) else None)}}
+                   if self.sensor_cutoff_hz is not None else {})}
 
 
 def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None) -> Fit:

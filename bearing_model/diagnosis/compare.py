@@ -149,8 +149,16 @@ def _vector(fs: FeatureSet, cells) -> np.ndarray:
     return np.array([complex(fs.value[c]) for c in cells])
 
 
-def _sim_features(ch: dict, n_balls: int) -> FeatureSet:
-    """Features of an engine run's channels (values only: no noise levels)."""
+def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None) -> FeatureSet:
+    """Features of an engine run's channels (values only: no noise levels); with ``cutoff_hz``
+    every channel first passes the first-order sensor low-pass of
+    :func:`.simcache.first_order_lowpass` (as a recording's do)."""
+    if cutoff_hz is not None:
+        from .simcache import first_order_lowpass
+
+        fs = 1.0 / float(ch["t"][1] - ch["t"][0])
+        ch = {k: (v if k in ("t", "_status") else first_order_lowpass(np.asarray(v, float), fs, cutoff_hz))
+              for k, v in ch.items()}
     return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False)
 
 

@@ -11,6 +11,8 @@ Steps (each module's doc gives the details):
    linearised templates, select by BIC + leave-one-point-out (:mod:`.catalogue`);
 4b. if no cell is significant on its own: test every candidate's whole signature with a
    correlated model-form covariance and a bootstrap-calibrated null (:mod:`.signature`);
+4c. a candidate named by the cell route is refitted with the sensor cut-off profiled
+   (:mod:`.bandwidth`: the recordings state no sensor bandwidth);
 5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
 """
@@ -121,7 +123,14 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     extra = None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
-        extra = extra_for(points, best.id, best.theta)
+        if best.route == "cells":
+            # the sensor cut-off is profiled with the named effect's parameter (:mod:`.bandwidth`)
+            from .bandwidth import profile_cutoff
+
+            named, extra = profile_cutoff(points, cal, best, loc_pairs, cache_dir=cache_dir, progress=say)
+            v = dataclasses.replace(v, fits=[named if f is best else f for f in v.fits])
+        else:
+            extra = extra_for(points, best.id, best.theta)
     disc = None
     if v.verdict == "unexplained":
         from .discrepancy import fit_discrepancy

@@ -117,6 +117,11 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         pr = res["parameter"]
         L += [f"Fitted parameter: {pr['name']} = {_fmt(pr['value'], pr['unit'])}, 90 % interval "
               f"[{_fmt(pr['interval'][0])}, {_fmt(pr['interval'][1])}] {pr['unit']}", ""]
+        ro = next((f.get("sensor_roll_off") for f in res["candidates"] if f["id"] == res["effect"]), None)
+        if ro:
+            L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
+                  + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "
+                     "'after' columns include it." if ro["cutoff_Hz"] else "no roll-off fits best."), ""]
     L += ["## Operating points", "", "| run | point | role | window [s] |", "|---|---|---|---|"]
     for p in res["points"]:
         L.append(f"| {p['run']} | {p['label']} | {p['role']} | {p['window_s']:.3f} |")

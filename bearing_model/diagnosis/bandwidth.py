@@ -1,0 +1,129 @@
+"""Sensor bandwidth: a first-order roll-off of unknown cut-off, profiled with the named effect.
+
+The recording format states no sensor bandwidth, and a sensor's low-pass attenuates the
+high-frequency cells: the accelerometers' 2-8 kHz band, their envelope of the 2-10 kHz band
+(:mod:`.features`), the ball-pass orders at high speed. An effect estimated from those cells
+comes out low by the attenuation. On the benchmark (truth sensors: first-order low-pass at
+8 kHz) both race defects were estimated 30 % low, with 90 % intervals that excluded the
+truth.
+
+The cut-off cannot be calibrated with the other nuisances (:func:`.compare.calibrate`): the
+nominal model has too little high-frequency content (control_5000 of the benchmark: 3
+accelerometer cells of 72 predicted above 3 noise levels). It is identified only through
+the effect's own spectral shape, so it is profiled *with* the named effect's parameter:
+for every cut-off fc on a grid, the nominal run and the effect's template runs pass the
+same first-order low-pass as a recording (:func:`.simcache.first_order_lowpass`, every
+channel), their cells are recomputed (no new engine run), and chi^2(theta, fc) is profiled
+over theta as in :func:`.catalogue.fit_candidate`. The estimate is the minimum over both;
+its 90 % interval is the hull of the interval at the best fc (jackknife-widened) and the
+interval of the profile min_fc chi^2(theta, fc), so the cut-off's uncertainty is carried
+into theta's. "No roll-off" (fc = inf) is on the grid, and where no fc fits better the
+estimate is the one without this step.
+
+Only the winner is profiled, after the selection (:func:`.catalogue.select`): the candidates
+compete on equal terms, without a freedom only some of them could use, and the selection's
+scores (Delta BIC, leave-one-point-out and held-out gains) are left as they were.
+
+The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
+neighbours of its minimum, then at the vertex of the parabola through the best three. ``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the
+whole-signature null draws (:data:`.signature.NULL_ROLL_OFF_HZ`): the tool's stated
+tolerance on sensor bandwidth.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .catalogue import (Fit, _profile, compute_templates, change, effect, fit_candidate, profile_interval)
+from .compare import Calibration, PointData, _sim_features, _vector
+
+__all__ = ["MIN_CUTOFF_HZ", "profile_cutoff", "filtered_points"]
+
+MIN_CUTOFF_HZ = 5000.0  #: lowest sensor cut-off profiled [Hz] (= the signature null's lowest)
+N_GRID = 9              #: coarse grid points in 1/fc, from 0 to 1/MIN_CUTOFF_HZ
+
+
+def filtered_points(points: list[PointData], eid: str, cutoff_hz: float | None, cache_dir=None) -> list:
+    """Copies of ``points`` whose nominal cells and template rungs of ``eid`` are those of the
+    runs seen through a first-order low-pass at ``cutoff_hz`` [Hz] (None: the points as they
+    are). The rungs' engine runs are read from the cache (they were computed for the fit)."""
+    from .catalogue import _template_run
+
+    if cutoff_hz is None:
+        return points
+    out = []
+    for p in points:
+        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz), p.cells)
+        q = dataclasses.replace(p, nom=nom, templates={}, template_ref={})
+        rungs = []
+        for th, _ in p.templates[eid]:
+            t = _template_run(q, eid, th, cache_dir, cutoff_hz)
+            if t is not None:
+                rungs.append((th, t))
+        if not rungs:  # as compute_templates: a candidate without runs has a zero template
+            rungs = [(float(effect(eid).ref), np.zeros_like(nom))]
+        q.templates[eid] = rungs
+        q.template_ref[eid] = p.template_ref.get(eid, rungs[-1][0])
+        out.append(q)
+    return out
+
+
+def _cutoff(u: float) -> float | None:
+    return None if u == 0.0 else 1.0 / u
+
+
+def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located: set | None = None,
+                   cache_dir=None, progress=None) -> tuple[Fit, dict]:
+    """The named candidate ``fit`` (cell route) refitted with the sensor cut-off profiled
+    (module doc). Returns the fit with ``theta``, ``interval`` and ``sensor_cutoff_hz`` set
+    (the selection's scores kept) and ``extra``: label -> complex cell change of the fitted
+    model (effect and roll-off) against the nominal cells ``p.nom``."""
+    eid = fit.id
+    profiles: dict = {}
+
+    def evaluate(u):
+        if u not in profiles:
+            fp = filtered_points(points, eid, _cutoff(u), cache_dir)
+            g, c = _profile(fp, cal, eid)
+            profiles[u] = (g, c)
+        return float(np.min(profiles[u][1]))
+
+    us = list(np.linspace(0.0, 1.0 / MIN_CUTOFF_HZ, N_GRID))
+    best = [evaluate(u) for u in us]
+    k = int(np.argmin(best))
+    fine = np.linspace(us[max(k - 1, 0)], us[min(k + 1, len(us) - 1)], 7)
+    for u in fine:
+        evaluate(float(u))
+    # the vertex of the parabola through the best point and its neighbours (fc is continuous)
+    uu = np.array(sorted(profiles))
+    cc = np.array([float(np.min(profiles[u][1])) for u in uu])
+    j = int(np.argmin(cc))
+    if 0 < j < uu.size - 1:
+        a, b, _ = np.polyfit(uu[j - 1:j + 2], cc[j - 1:j + 2], 2)
+        if a > 0:
+            evaluate(float(min(max(-b / (2 * a), uu[j - 1]), uu[j + 1])))
+    u_best = min(profiles, key=lambda u: float(np.min(profiles[u][1])))
+    fc = _cutoff(u_best)
+    if progress:
+        progress(f"  sensor roll-off profiled with {eid}: "
+                 + ("no roll-off fits best" if fc is None else f"cut-off {fc:.0f} Hz fits best")
+                 + f" (chi^2 {float(np.min(profiles[u_best][1])):.1f} against {float(np.min(profiles[0.0][1])):.1f} without)")
+    if fc is None:
+        return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), {p.label: change(p, eid, fit.theta) for p in points}
+    fp = filtered_points(points, eid, fc, cache_dir)
+    g = fit_candidate(fp, cal, eid, fit.signature_hits, located)
+    # one secant step at the new theta (as refine_candidate): a rung there, if none is near
+    if g.theta != 0.0 and not any(abs(g.theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[eid]):
+        compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta)
+        fp = filtered_points(points, eid, fc, cache_dir)
+        g = fit_candidate(fp, cal, eid, fit.signature_hits, located)
+        profiles[u_best] = _profile(fp, cal, eid)
+    # theta's interval carries the cut-off's uncertainty: the profile of min over fc
+    grid = np.unique(np.concatenate([pr[0] for pr in profiles.values()]))
+    env = np.min([np.interp(grid, *pr) for pr in profiles.values()], axis=0)
+    lo, hi = profile_interval(grid, env, float(env.min()) + 2.71 * g.overdispersion)
+    interval = (min(lo, g.interval[0]), max(hi, g.interval[1]))
+    extra = {q.label: q.nom + change(q, eid, g.theta) - p.nom for p, q in zip(points, fp)}
+    return dataclasses.replace(fit, theta=g.theta, interval=interval, sensor_cutoff_hz=fc), extra

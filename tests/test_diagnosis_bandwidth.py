@@ -1,0 +1,105 @@
+"""Sensor roll-off profiled with the named effect (:mod:`bearing_model.diagnosis.bandwidth`).
+
+The engine is replaced by a synthetic bearing whose outer-ring acceleration is a known
+function of the race-defect depth: carriers at 1.5-9 kHz, amplitude-modulated at the
+ball-pass order. A recording made through a first-order low-pass at 8 kHz then has a known
+attenuation per cell, independent of the code under test: the fit without the roll-off is
+low by it, the profiled fit recovers the depth and the cut-off.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bearing_model.diagnosis import catalogue, compare
+from bearing_model.diagnosis.bandwidth import profile_cutoff
+from bearing_model.diagnosis.recording import read_recording_set, write_run
+from bearing_model.diagnosis.simcache import sensor_chain
+
+FS = 50000.0
+CARRIERS = ((1500.0, 0.1), (3000.0, 0.1), (5000.0, 0.12), (7000.0, 0.15), (9000.0, 0.2))  #: (Hz, m/s^2 per um)
+NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05, "friction_torque": 2e-4,
+         "outer_ring_accel_y": 0.3, "outer_ring_accel_z": 0.3, "temperature": 0.05}
+OPS = ((10000, 1000), (15000, 1000), (15000, 1200), (20000, 1000), (20000, 1200))
+WINDOW = 0.04  #: record length [s] (the diagnosis analyses min(record, 0.08 s))
+TRUE_DEPTH = 2e-6
+
+
+def _fake_channels(spec, op, window, startup=0.0, settings=None, cache_dir=None):
+    """Synthetic engine run: a steady cage whirl, and an acceleration linear in the defect depth."""
+    t = np.arange(int(round(window * FS))) / FS
+    ws = op.shaft_speed
+    wc = 0.4 * ws * (1.0 + 0.01 * (op.axial_load - 1000.0) / 200.0)
+    th_c = wc * t
+    depth_um = spec.imperfections.outer_defect_depth / 1e-6
+    mod = 1.0 + 0.5 * np.cos(spec.geometry.n_balls * th_c)
+    acc = depth_um * mod * sum(a * np.sin(2 * math.pi * f * t + 0.7 * k) for k, (f, a) in enumerate(CARRIERS))
+    full = np.ones(t.size)
+    return {"t": t, "cage_y": 1e-5 * np.cos(th_c), "cage_z": 1e-5 * np.sin(th_c), "cage_speed": wc * full,
+            "shaft_speed": ws * full, "friction_torque": 0.01 * full, "outer_ring_accel_y": acc,
+            "outer_ring_accel_z": 0.3 * acc, "temperature": 98.15 * full, "_status": "ok"}
+
+
+def _recording(folder, cutoff_hz):
+    from bearing_model.parameters import BearingSpec, OperatingPoint
+
+    rng = np.random.default_rng(7)
+    spec = BearingSpec().replace(**{"imperfections.outer_defect_depth": TRUE_DEPTH})
+    for i, (rpm, fa) in enumerate(OPS):
+        cond = {"shaft_speed_rpm": rpm, "axial_load_N": fa, "radial_load_N": 800, "ambient_temperature_K": 98.15}
+        op = OperatingPoint(shaft_speed=rpm * 2 * math.pi / 60.0, axial_load=fa, radial_load=800.0)
+        ch = _fake_channels(spec, op, WINDOW)
+        names = [n for n in ch if n not in ("t", "_status")]
+        out = sensor_chain(ch["t"], ch, names, FS, cutoff_hz, {}, {}, 0.0, 0.0, NOISE, rng)
+        write_run(folder, f"run{i}", ch["t"], out, cond, {n: {"noise_rms": NOISE[n]} for n in names})
+
+
+def _fit(tmp_path, monkeypatch, cutoff_hz):
+    monkeypatch.setattr(compare, "simulate_channels", _fake_channels)
+    monkeypatch.setattr(catalogue, "simulate_channels", _fake_channels)
+    _recording(tmp_path / "rec", cutoff_hz)
+    points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=tmp_path / "cache")
+    compare.choose_roles(points)
+    cal = compare.calibrate(points)
+    catalogue.compute_templates(points, "race_defect", cache_dir=tmp_path / "cache")
+    plain = catalogue.fit_candidate(points, cal, "race_defect")
+    profiled, extra = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache")
+    return plain, profiled, extra, points
+
+
+def _attenuation_of_the_carriers(fc):
+    """RMS attenuation of the carriers' power in the envelope band (2-10 kHz) by a first-order low-pass."""
+    num = sum(a * a / (1.0 + (f / fc) ** 2) for f, a in CARRIERS if 2000.0 <= f <= 10000.0)
+    return math.sqrt(num / sum(a * a for f, a in CARRIERS if 2000.0 <= f <= 10000.0))
+
+
+def test_profiled_cutoff_recovers_the_depth_and_the_cutoff(tmp_path, monkeypatch):
+    plain, fit, extra, points = _fit(tmp_path, monkeypatch, 8000.0)
+    # without the roll-off the depth comes out low, by about the carriers' attenuation (0.75)
+    att = _attenuation_of_the_carriers(8000.0)
+    assert plain.theta / TRUE_DEPTH < 0.85
+    assert abs(plain.theta / TRUE_DEPTH - att) < 0.12
+    # with it profiled: the depth within 5 % (3 x closer), the cut-off within 20 %; the
+    # interval carries the cut-off's uncertainty (no narrower than at a known bandwidth)
+    assert abs(fit.theta / TRUE_DEPTH - 1.0) < 0.05
+    assert abs(fit.theta / TRUE_DEPTH - 1.0) < abs(plain.theta / TRUE_DEPTH - 1.0) / 3.0
+    assert 0.8 * 8000.0 < fit.sensor_cutoff_hz < 1.2 * 8000.0
+    assert fit.interval[0] < fit.theta < fit.interval[1]
+    assert fit.interval[1] - fit.interval[0] >= plain.interval[1] - plain.interval[0]
+    assert fit.delta_bic == plain.delta_bic  # the selection's scores are kept
+    # the fitted model's cells (effect and roll-off) match the recording better than the effect alone
+    for p in points:
+        m = compare.measured(p)
+        sel = np.array([c[0] == "outer_ring_accel_y" and c[2] != "DC" for c in p.cells])
+        e_plain = np.sum((m - compare.predict(p, compare.Calibration(), catalogue.change(p, "race_defect", plain.theta)))[sel] ** 2)
+        e_fit = np.sum((m - compare.predict(p, compare.Calibration(), extra[p.label]))[sel] ** 2)
+        assert e_fit < e_plain
+
+
+def test_no_roll_off_leaves_the_estimate(tmp_path, monkeypatch):
+    plain, fit, _, _ = _fit(tmp_path, monkeypatch, 1e12)
+    assert abs(plain.theta / TRUE_DEPTH - 1.0) < 0.05
+    # the profile may pick a cut-off far above the carriers, which then changes nothing
+    assert fit.sensor_cutoff_hz > 40000.0
+    assert abs(fit.theta / plain.theta - 1.0) < 0.03
