@@ -23,6 +23,8 @@ module              responsibility
                     p-values from a parametric-bootstrap null of the nominal model
 ``bandwidth``       the named effect's parameter refitted with the sensor cut-off profiled
                     (the recordings state no bandwidth; no new engine run)
+``formerror``       the named parameter's interval widened by its dependence on the model's
+                    form (refits with every form-ensemble member's template)
 ``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
                     shaped library of the synchronously averaged residual (a fitted term,
                     not a named effect)

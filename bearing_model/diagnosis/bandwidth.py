@@ -25,9 +25,9 @@ compete on equal terms, without a freedom only some of them could use, and the s
 scores (Delta BIC, leave-one-point-out and held-out gains) are left as they were.
 
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
-neighbours of its minimum, then at the vertex of the parabola through the best three. ``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the
-whole-signature null draws (:data:`.signature.NULL_ROLL_OFF_HZ`): the tool's stated
-tolerance on sensor bandwidth.
+neighbours of its minimum, then at the vertex of the parabola through the best three.
+``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the whole-signature null draws
+(:data:`.signature.NULL_ROLL_OFF_HZ`): the tool's stated tolerance on sensor bandwidth.
 """
 from __future__ import annotations
 

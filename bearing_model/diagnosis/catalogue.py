@@ -386,6 +386,9 @@ class Fit:
     #: first-order sensor cut-off [Hz] profiled with theta (:mod:`.bandwidth`); inf: no roll-off
     #: fits better; None: not profiled
     sensor_cutoff_hz: float | None = None
+    #: model-form standard deviation of ln|theta| and the members' relative shifts (:mod:`.formerror`)
+    form_log_sd: float | None = None
+    form_shifts: dict = field(default_factory=dict)
 
     @property
     def passes(self) -> bool:
@@ -408,7 +411,10 @@ class Fit:
                    if self.route == "signature" else {}),
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}
-                   if self.sensor_cutoff_hz is not None else {})}
+                   if self.sensor_cutoff_hz is not None else {}),
+                **({"form_allowance": {"log_sd": float(self.form_log_sd),
+                                       "member_relative_shifts": {k: float(v) for k, v in self.form_shifts.items()}}}
+                   if self.form_log_sd is not None else {})}
 
 
 def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None) -> Fit:

@@ -12,7 +12,8 @@ Steps (each module's doc gives the details):
 4b. if no cell is significant on its own: test every candidate's whole signature with a
    correlated model-form covariance and a bootstrap-calibrated null (:mod:`.signature`);
 4c. a candidate named by the cell route is refitted with the sensor cut-off profiled
-   (:mod:`.bandwidth`: the recordings state no sensor bandwidth);
+   (:mod:`.bandwidth`: the recordings state no sensor bandwidth); the named parameter's
+   interval is widened by its dependence on the model's form (:mod:`.formerror`);
 5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
 """
@@ -131,6 +132,17 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             v = dataclasses.replace(v, fits=[named if f is best else f for f in v.fits])
         else:
             extra = extra_for(points, best.id, best.theta)
+        # the interval widened by the estimate's dependence on the model's form (:mod:`.formerror`)
+        from .formerror import member_shifts, widen_for_form
+
+        named = next(f for f in v.fits if f.id == v.effect)
+        shifts = member_shifts(points, cal, named.id, named.theta, named.sensor_cutoff_hz if named.sensor_cutoff_hz
+                               and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
+        wide = widen_for_form(named, shifts)
+        v = dataclasses.replace(v, fits=[wide if f is named else f for f in v.fits])
+        say(f"  form allowance of {named.id}: relative shifts "
+            + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
+            + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]")
     disc = None
     if v.verdict == "unexplained":
         from .discrepancy import fit_discrepancy

@@ -1,10 +1,14 @@
-"""Sensor roll-off profiled with the named effect (:mod:`bearing_model.diagnosis.bandwidth`).
+"""The named effect's parameter: sensor roll-off profiled with it (:mod:`bearing_model.diagnosis.bandwidth`)
+and its model-form allowance (:mod:`bearing_model.diagnosis.formerror`).
 
 The engine is replaced by a synthetic bearing whose outer-ring acceleration is a known
 function of the race-defect depth: carriers at 1.5-9 kHz, amplitude-modulated at the
-ball-pass order. A recording made through a first-order low-pass at 8 kHz then has a known
-attenuation per cell, independent of the code under test: the fit without the roll-off is
-low by it, the profiled fit recovers the depth and the cut-off.
+ball-pass order, scaled by (radial clearance / its default)^2. A recording made through a
+first-order low-pass at 8 kHz then has a known attenuation per cell, independent of the
+code under test: the fit without the roll-off is low by it, the profiled fit recovers the
+depth and the cut-off. The radial-clearance member of the form ensemble (+10 %) scales the
+template by 1.1^2, so the refit on its template shifts theta by 1.1^-2 - 1 = -17.4 %; the
+other members leave it.
 """
 from __future__ import annotations
 
@@ -12,8 +16,12 @@ import math
 
 import numpy as np
 
-from bearing_model.diagnosis import catalogue, compare
+import pytest
+
+from bearing_model.diagnosis import catalogue, compare, formerror
 from bearing_model.diagnosis.bandwidth import profile_cutoff
+from bearing_model.diagnosis.formerror import member_shifts, widen_for_form
+from bearing_model.parameters import BearingSpec
 from bearing_model.diagnosis.recording import read_recording_set, write_run
 from bearing_model.diagnosis.simcache import sensor_chain
 
@@ -24,6 +32,7 @@ NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05,
 OPS = ((10000, 1000), (15000, 1000), (15000, 1200), (20000, 1000), (20000, 1200))
 WINDOW = 0.04  #: record length [s] (the diagnosis analyses min(record, 0.08 s))
 TRUE_DEPTH = 2e-6
+RADIAL0 = BearingSpec().geometry.radial_clearance
 
 
 def _fake_channels(spec, op, window, startup=0.0, settings=None, cache_dir=None):
@@ -33,6 +42,7 @@ def _fake_channels(spec, op, window, startup=0.0, settings=None, cache_dir=None)
     wc = 0.4 * ws * (1.0 + 0.01 * (op.axial_load - 1000.0) / 200.0)
     th_c = wc * t
     depth_um = spec.imperfections.outer_defect_depth / 1e-6
+    depth_um *= (spec.geometry.radial_clearance / RADIAL0) ** 2
     mod = 1.0 + 0.5 * np.cos(spec.geometry.n_balls * th_c)
     acc = depth_um * mod * sum(a * np.sin(2 * math.pi * f * t + 0.7 * k) for k, (f, a) in enumerate(CARRIERS))
     full = np.ones(t.size)
@@ -58,6 +68,7 @@ def _recording(folder, cutoff_hz):
 def _fit(tmp_path, monkeypatch, cutoff_hz):
     monkeypatch.setattr(compare, "simulate_channels", _fake_channels)
     monkeypatch.setattr(catalogue, "simulate_channels", _fake_channels)
+    monkeypatch.setattr(formerror, "simulate_channels", _fake_channels)
     _recording(tmp_path / "rec", cutoff_hz)
     points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=tmp_path / "cache")
     compare.choose_roles(points)
@@ -65,7 +76,7 @@ def _fit(tmp_path, monkeypatch, cutoff_hz):
     catalogue.compute_templates(points, "race_defect", cache_dir=tmp_path / "cache")
     plain = catalogue.fit_candidate(points, cal, "race_defect")
     profiled, extra = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache")
-    return plain, profiled, extra, points
+    return plain, profiled, extra, points, cal
 
 
 def _attenuation_of_the_carriers(fc):
@@ -75,7 +86,7 @@ def _attenuation_of_the_carriers(fc):
 
 
 def test_profiled_cutoff_recovers_the_depth_and_the_cutoff(tmp_path, monkeypatch):
-    plain, fit, extra, points = _fit(tmp_path, monkeypatch, 8000.0)
+    plain, fit, extra, points, _ = _fit(tmp_path, monkeypatch, 8000.0)
     # without the roll-off the depth comes out low, by about the carriers' attenuation (0.75)
     att = _attenuation_of_the_carriers(8000.0)
     assert plain.theta / TRUE_DEPTH < 0.85
@@ -98,8 +109,39 @@ def test_profiled_cutoff_recovers_the_depth_and_the_cutoff(tmp_path, monkeypatch
 
 
 def test_no_roll_off_leaves_the_estimate(tmp_path, monkeypatch):
-    plain, fit, _, _ = _fit(tmp_path, monkeypatch, 1e12)
+    plain, fit, _, points, cal = _fit(tmp_path, monkeypatch, 1e12)
     assert abs(plain.theta / TRUE_DEPTH - 1.0) < 0.05
     # the profile may pick a cut-off far above the carriers, which then changes nothing
     assert fit.sensor_cutoff_hz > 40000.0
     assert abs(fit.theta / plain.theta - 1.0) < 0.03
+
+    # the form allowance: the radial member scales the template by 1.1^2, the others not at all
+    shifts = member_shifts(points, cal, "race_defect", fit.theta, cache_dir=tmp_path / "cache")
+    assert set(shifts) == {"strips3", "pocket+10%", "guide+10%", "radial+10%"}
+    assert shifts["radial+10%"] == pytest.approx(1.1 ** -2 - 1.0, abs=0.02)
+    assert all(abs(shifts[n]) < 0.01 for n in ("strips3", "pocket+10%", "guide+10%"))
+
+
+def test_form_allowance_widens_each_end_in_quadrature_in_log():
+    f = catalogue.Fit("race_defect", 2e-6, (1.9e-6, 2.3e-6), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    shifts = {"a": 0.03, "b": -0.04}
+    L = math.hypot(math.log(1.03), math.log(0.96))
+    w = widen_for_form(f, shifts)
+    assert w.form_log_sd == pytest.approx(L)
+    assert w.interval[0] == pytest.approx(2e-6 * math.exp(-math.hypot(math.log(2.0 / 1.9), 1.645 * L)))
+    assert w.interval[1] == pytest.approx(2e-6 * math.exp(math.hypot(math.log(2.3 / 2.0), 1.645 * L)))
+    assert w.interval[0] < f.interval[0] and w.interval[1] > f.interval[1]
+    assert w.theta == f.theta and w.delta_bic == f.delta_bic
+    assert widen_for_form(f, {}) is f
+    # a negative parameter: the same in |theta|, the interval never crosses 0
+    g = catalogue.Fit("traction_change", -0.5, (-0.6, -0.45), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    wg = widen_for_form(g, {"a": 0.6, "b": -0.5})
+    lo_b, hi_b = catalogue.effect("traction_change").bounds
+    assert lo_b <= wg.interval[0] < -0.6 and -0.45 < wg.interval[1] < 0.0
+    # a member that flips the sign counts as a decade; an end already across 0 stays
+    h = catalogue.Fit("race_defect", 2e-6, (-1e-7, 2.3e-6), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    wh = widen_for_form(h, {"a": -1.5})
+    assert wh.form_log_sd == pytest.approx(math.log(10.0))
+    assert wh.interval[0] == max(-1e-7, catalogue.effect("race_defect").bounds[0])
+    d = w.to_dict()["form_allowance"]
+    assert d["log_sd"] == pytest.approx(L) and d["member_relative_shifts"] == shifts

@@ -1,0 +1,111 @@
+"""Model-form allowance of the named effect's parameter: its interval widened by the spread
+of the estimate over the form-ensemble members.
+
+The profile interval of theta (:func:`.catalogue.fit_candidate`, :mod:`.signature`) is a
+statistical interval *given* the nominal model's form: the template T(theta) is computed
+with the nominal clearances and traction integration. The truth's form differs (the same
+tolerances the per-cell allowance sigma_form stands for, :mod:`.compare`), and an effect's
+template changes with it: a race defect's little, a waviness's, a misalignment's or a
+ball-diameter variation's by 7-60 % (measured below), through the clearances and the
+traction integration. So the interval is widened by that dependence, propagated as in
+Kennedy & O'Hagan (2001): for every non-traction member m of the form ensemble
+(``compare.ENSEMBLE``: traction integration, pocket, guide and radial clearance, each one
+standard deviation of the form tolerance), the engine is run at the fitted theta with the
+member's change (one run per point; the member's nominal run is already cached), and theta
+is refitted on the member's own template and nominal (a one-rung template through 0 and the
+same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a
+member's ratio r_m = theta_m / theta_0 is a scale error of the template, so the allowance is
+multiplicative: L = sqrt(sum_m ln(r_m)^2) (root-sum-square: the truth departs in all members
+at once, as for sigma_form of a cell; a ratio <= 0, a member that flips the sign, counts as
+a decade, ``MAX_LOG_SHIFT``), and each end of the interval moves out in ln|theta| to
+sqrt(l^2 + (1.645 L)^2), l its own distance from ln|theta| (an end already across 0 stays;
+inside the effect's bounds). Ratios carry the allowance over to the whole-signature route's
+estimate, whose own estimator is the GLS fit; a multiplicative allowance never puts a named
+effect's interval across 0.
+
+Measured on the benchmark's named cases (2026-12-17, RSS of the relative shifts): race_defect
+2-3 %, raceway_waviness 7-9 %, ball_diameter_variation 21-60 %, misalignment 16-32 %,
+gravity 9 %, traction_change 64 %.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .catalogue import PHASE_DRIFT_MAX, Fit, _profile, effect
+from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, magnitude_change, resolve
+from .simcache import STARTUP, simulate_channels
+
+__all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "member_shifts", "widen_for_form"]
+
+MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate's sign (and the cap)
+
+#: the members whose tolerance the allowance propagates (traction.scale is calibrated and
+#: re-profiled with every candidate, so it is not an allowance)
+FORM_MEMBERS = tuple((n, c) for n, c in ENSEMBLE if not n.startswith("traction"))
+
+
+def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
+    out = []
+    for p in points:
+        z = p.spec.geometry.n_balls
+        base = resolve(p.spec, changes) if changes else p.spec
+        ch0 = simulate_channels(base, p.op, p.window, STARTUP, cache_dir=cache_dir)
+        spec1 = effect(eid).spec_at(p.spec, theta)
+        ch1 = simulate_channels(resolve(spec1, changes) if changes else spec1, p.op, p.window, STARTUP,
+                                cache_dir=cache_dir)
+        if ch0["_status"] != "ok" or ch1["_status"] != "ok":
+            return None
+        nom = _vector(_sim_features(ch0, z, cutoff_hz), p.cells)
+        f1 = _sim_features(ch1, z, cutoff_hz)
+        ref = _vector(f1, p.cells)
+        drift = abs(f1.meta["cage_speed_mean"] - float(np.mean(ch0["cage_speed"]))) * p.window
+        t = magnitude_change(nom, nom, ref, p.is_order) if drift > PHASE_DRIFT_MAX else ref - nom
+        out.append(dataclasses.replace(p, nom=nom, templates={eid: [(theta, t)]}, template_ref={eid: theta}))
+    return out
+
+
+def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: float,
+                  cutoff_hz: float | None = None, cache_dir=None, workers: int | None = None) -> dict:
+    """Relative shift theta_m / theta_0 - 1 of the refitted estimate for every member of
+    ``FORM_MEMBERS`` (module doc); a member whose runs stop, or a theta_0 of 0, gives none."""
+    if theta == 0.0:
+        return {}
+    if workers and workers > 1:
+        from .simcache import prefetch
+
+        jobs = []
+        for p in points:
+            spec1 = effect(eid).spec_at(p.spec, theta)
+            jobs += [(spec1, p.op, p.window)] + [(resolve(spec1, c), p.op, p.window) for _, c in FORM_MEMBERS]
+        prefetch(jobs, cache_dir, workers)
+    est = {}
+    for name, changes in (("nominal", {}),) + FORM_MEMBERS:
+        mp = _member_points(points, eid, theta, changes, cutoff_hz, cache_dir)
+        if mp is not None:
+            g, q = _profile(mp, cal, eid)
+            est[name] = float(g[int(np.argmin(q))])
+    t0 = est.pop("nominal", 0.0)
+    if t0 == 0.0:
+        return {}
+    return {n: v / t0 - 1.0 for n, v in est.items()}
+
+
+def widen_for_form(fit: Fit, shifts: dict) -> Fit:
+    """``fit`` with its interval widened by the multiplicative form allowance of ``shifts``
+    (relative shifts r_m - 1, module doc)."""
+    if not shifts or fit.theta == 0.0:
+        return fit
+    logs = [min(abs(math.log(1.0 + s)), MAX_LOG_SHIFT) if s > -1.0 else MAX_LOG_SHIFT for s in shifts.values()]
+    L = math.sqrt(sum(x * x for x in logs))
+    w = 1.645 * L
+    a = abs(fit.theta)
+    sign = 1.0 if fit.theta > 0 else -1.0
+    near, far = sorted((sign * fit.interval[0], sign * fit.interval[1]))  # |theta| side: near <= a <= far
+    near = a * math.exp(-math.hypot(math.log(a / near), w)) if near > 0 else near
+    far = a * math.exp(math.hypot(math.log(far / a), w)) if far > 0 else far
+    lo, hi = sorted((sign * near, sign * far))
+    lo_b, hi_b = effect(fit.id).bounds
+    return dataclasses.replace(fit, interval=(max(lo_b, lo), min(hi_b, hi)), form_log_sd=L, form_shifts=dict(shifts))
