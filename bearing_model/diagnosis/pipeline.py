@@ -140,9 +140,10 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                                and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
         wide = widen_for_form(named, shifts)
         v = dataclasses.replace(v, fits=[wide if f is named else f for f in v.fits])
-        say(f"  form allowance of {named.id}: relative shifts "
-            + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
-            + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]")
+        say(f"  form allowance of {named.id}: "
+            + ("relative shifts " + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
+               + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]" if shifts else
+               "none (the refit on the nominal form's own template is 0, or its runs stopped)"))
     disc = None
     if v.verdict == "unexplained":
         from .discrepancy import fit_discrepancy
