@@ -217,8 +217,6 @@ def change(p: PointData, eid: str, theta: float) -> np.ndarray:
 def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: float | None = None) -> np.ndarray:
     """c(theta) - c_nom of point ``p`` (``p.nom`` is c_nom); ``cutoff_hz``: the run's channels
     pass a sensor low-pass first (:mod:`.bandwidth`)."""
-    from .compare import _sim_features, _vector
-
     try:
         spec = effect(eid).spec_at(p.spec, theta)
         ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
@@ -226,12 +224,22 @@ def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: fl
         return None
     if ch["_status"] != "ok":
         return None
+    return run_change(p, p.nom, float(np.mean(p.sim_channels["cage_speed"])), ch, cutoff_hz)
+
+
+def run_change(p: PointData, nom: np.ndarray, base_cage_speed: float, ch: dict,
+               cutoff_hz: float | None = None) -> np.ndarray:
+    """Cell change of the engine run ``ch`` against the cells ``nom`` of its base run (mean
+    cage speed ``base_cage_speed`` [rad/s]) on the cells of point ``p``: the complex
+    difference, or, when the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
+    window, the magnitude change along the base's phase (module doc)."""
+    from .compare import _sim_features, _vector
+
     fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz)
     ref = _vector(fs, p.cells)
-    drift = abs(fs.meta["cage_speed_mean"] - float(np.mean(p.sim_channels["cage_speed"]))) * p.window
-    if drift > PHASE_DRIFT_MAX:
-        return magnitude_change(p.nom, p.nom, ref, p.is_order)
-    return ref - p.nom
+    if abs(fs.meta["cage_speed_mean"] - base_cage_speed) * p.window > PHASE_DRIFT_MAX:
+        return magnitude_change(nom, nom, ref, p.is_order)
+    return ref - nom
 
 
 def ladder_values(e: Effect) -> list:

@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
-from .catalogue import PHASE_DRIFT_MAX, Fit, _profile, effect
-from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, magnitude_change, resolve
+from .catalogue import Fit, _profile, effect, run_change
+from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "member_shifts", "widen_for_form"]
@@ -59,10 +59,7 @@ def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
         if ch0["_status"] != "ok" or ch1["_status"] != "ok":
             return None
         nom = _vector(_sim_features(ch0, z, cutoff_hz), p.cells)
-        f1 = _sim_features(ch1, z, cutoff_hz)
-        ref = _vector(f1, p.cells)
-        drift = abs(f1.meta["cage_speed_mean"] - float(np.mean(ch0["cage_speed"]))) * p.window
-        t = magnitude_change(nom, nom, ref, p.is_order) if drift > PHASE_DRIFT_MAX else ref - nom
+        t = run_change(p, nom, float(np.mean(ch0["cage_speed"])), ch1, cutoff_hz)
         out.append(dataclasses.replace(p, nom=nom, templates={eid: [(theta, t)]}, template_ref={eid: theta}))
     return out
 

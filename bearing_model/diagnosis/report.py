@@ -117,12 +117,12 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         pr = res["parameter"]
         L += [f"Fitted parameter: {pr['name']} = {_fmt(pr['value'], pr['unit'])}, 90 % interval "
               f"[{_fmt(pr['interval'][0])}, {_fmt(pr['interval'][1])}] {pr['unit']}", ""]
-        fa = next((f.get("form_allowance") for f in res["candidates"] if f["id"] == res["effect"]), None)
+        named = next((f for f in res["candidates"] if f["id"] == res["effect"]), {})
+        fa, ro = named.get("form_allowance"), named.get("sensor_roll_off")
         if fa:
             L += ["The interval includes the model-form allowance of the parameter (refitted with each "
                   f"form-ensemble member's template): sd of ln|value| {fa['log_sd']:.3f}; relative shifts "
                   + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in fa["member_relative_shifts"].items()) + ".", ""]
-        ro = next((f.get("sensor_roll_off") for f in res["candidates"] if f["id"] == res["effect"]), None)
         if ro:
             L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
                   + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "
