@@ -36,31 +36,29 @@ form error" Delta_e is a (half) chi^2_1; it is divided by the overdispersion
 phi = max(1, Q(r) / N) so that a covariance that is too small everywhere does not make
 evidence. A candidate passes at ``p < ALPHA / n_candidates`` (Bonferroni).
 
-Known property of the templates (measured, left as it is). The residual is taken against
-the nominal run, r = m - c_nom, and the catalogue's rungs T_k = c(theta_k) - c_nom hold the
-same chaotic realisation of the nominal run with the other sign. In a chaos-dominated cell
-a fit along them explains part of the residual with itself (E|r - a T_k|^2 = s^2 (1 + a^2 +
-(1 - a)^2), smallest at a = 1/2), so Delta is inflated on every recording, with or without
-an effect. The bootstrap null carries the same inflation, which keeps the test valid but
-costs power: on the benchmark's controls the null means of ten candidates were 7-77
-against 0.5 for a half-chi^2_1. Rebasing the rungs on the mean of the chaos re-runs
-(|c(theta_k)| minus that mean, in magnitudes) removes it: those null means fell to 0.8-15,
-and the p-values of the five effects this route names fell by 0-9 decades
-(misalignment_1016 4e-7 -> 3e-15, traction_change_1011 3e-10 -> 2e-19). But the controls'
-p-values then fell below the null's quantiles too often (p < 0.01 in 4.7 % of 660,
-12 below the Bonferroni threshold against 0.6 expected; mostly misalignment, traction change,
-cage imbalance and gravity). Not adopted, because it would make the reported p-values
-anti-conservative without naming any more cases (same benchmark: 15/22 named, one control
-named). Most of the cause, as measured, is the integrator, the one form difference of the
-benchmark's truth outside the null's tolerances (its strips, clearances, traction and
-sensor roll-off are inside them). The null replicates are computed at the nominal run's
-tolerance (rtol 1e-6) and share its numerical error, which a recording of an exact process
-does not. Measured on 20 controls with the
-rebased rungs and fresh null draws (other seeds than the route's): with the replicates at
-rtol 1e-6, 8.6 % of the 220 p-values were below 0.05, 3.6 % below 0.01, 3 below the
-threshold; with them at rtol 1e-7, 6.4 %, 0.91 % and none (one draw set each). The next
-step is a null, and a member of U, that carry the nominal's numerical error; the rebased
-rungs can then be adopted.
+Known property of the templates (measured, left as it is). The residual is taken against the
+nominal run, r = m - c_nom, and the catalogue's rungs T_k = c(theta_k) - c_nom hold the same
+chaotic realisation of the nominal run with the other sign. In a chaos-dominated cell a fit
+along them explains part of the residual with itself (E|r - a T_k|^2 = s^2 (1 + a^2 + (1 -
+a)^2), smallest at a = 1/2), so Delta is inflated on every recording, with or without an
+effect. The bootstrap null carries the same inflation, which keeps the test valid but costs
+power: on the benchmark's controls the null means of ten candidates were 7-77 against 0.5
+for a half-chi^2_1. Rebasing the rungs on the mean of the chaos re-runs (|c(theta_k)| minus
+that mean, in magnitudes) removes it: those null means fell to 0.8-15, and the p-values of
+the five effects this route names fell by 0-9 decades (misalignment_1016 4e-7 -> 3e-15,
+traction_change_1011 3e-10 -> 2e-19). But the controls' p-values then fell below the null's
+quantiles too often (p < 0.01 in 4.7 % of 660, 12 below the Bonferroni threshold against 0.6
+expected; mostly misalignment, traction change, cage imbalance and gravity). Not adopted,
+because it would make the reported p-values anti-conservative without naming any more cases
+(same benchmark: 15/22 named, one control named). Most of the cause, as measured, is the
+integrator, the one form difference of the benchmark's truth outside the null's tolerances
+(its strips, clearances, traction and sensor roll-off are inside them). The null replicates
+are computed at the nominal run's tolerance (rtol 1e-6) and share its numerical error, which
+a recording of an exact process does not. Measured on 20 controls with the rebased rungs and
+fresh null draws (other seeds than the route's): with the replicates at rtol 1e-6, 8.6 % of
+the 220 p-values were below 0.05, 3.6 % below 0.01, 3 below the threshold; with them at rtol
+1e-7, 6.4 %, 0.91 % and none (one draw set each). The next step is a null, and a member of
+U, that carry the nominal's numerical error; the rebased rungs can then be adopted.
 """
 from __future__ import annotations
 
