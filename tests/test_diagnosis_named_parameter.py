@@ -145,3 +145,49 @@ def test_form_allowance_widens_each_end_in_quadrature_in_log():
     assert wh.interval[0] == max(-1e-7, catalogue.effect("race_defect").bounds[0])
     d = w.to_dict()["form_allowance"]
     assert d["log_sd"] == pytest.approx(L) and d["member_relative_shifts"] == shifts
+
+
+POCKET0 = BearingSpec().cage.pocket_clearance
+
+
+def _fake_with_a_form_dependent_cage_term(spec, op, window, startup=0.0, settings=None, cache_dir=None):
+    """``_fake_channels`` plus a 2x-cage term in cage_y, linear in the defect depth, whose size
+    triples at the pocket+10 % member (1 + 20 (pocket / default - 1)): the form members then
+    disagree on that cell by twice its nominal change."""
+    ch = _fake_channels(spec, op, window)
+    wc = float(np.mean(ch["cage_speed"]))
+    depth_um = spec.imperfections.outer_defect_depth / 1e-6 * (spec.geometry.radial_clearance / RADIAL0) ** 2
+    s = 1.0 + 20.0 * (spec.cage.pocket_clearance / POCKET0 - 1.0)
+    ch["cage_y"] = ch["cage_y"] + 2e-6 * depth_um * s * np.cos(2.0 * wc * ch["t"])
+    return ch
+
+
+def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch):
+    from bearing_model.diagnosis.formerror import after_change, form_member_points
+
+    for mod in (compare, catalogue, formerror):
+        monkeypatch.setattr(mod, "simulate_channels", _fake_with_a_form_dependent_cage_term)
+    _recording(tmp_path / "rec", 1e12)
+    points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=tmp_path / "cache")
+    members = form_member_points(points, "race_defect", TRUE_DEPTH, cache_dir=tmp_path / "cache")
+    assert set(members) == {"nominal", "strips3", "pocket+10%", "guide+10%", "radial+10%"}
+    extra, counts = after_change(points, "race_defect", members)
+    # independent expectation: the accelerometer cells' magnitudes are linear in the depth
+    # from 0, so d_m / d_0 is 1.1^2 for the radial member and 1 for the others; the factor is
+    # 1 - (1.21 - 1)^2. The cage_y 2x cell: d_m / d_0 is 3 (pocket) and 1.21 (radial), so
+    # U = (4 + 0.0441) d_0^2 > d_0^2 and the factor is 0.
+    f_acc = 1.0 - (1.1 ** 2 - 1.0) ** 2
+    n_acc = 0
+    for p, q0 in zip(points, members["nominal"]):
+        t0 = q0.templates["race_defect"][0][1]
+        d0 = compare.cell_values(q0.nom + t0, p.is_order) - compare.cell_values(q0.nom, p.is_order)
+        for i, c in enumerate(p.cells):
+            if c[0] == "outer_ring_accel_y" and c[2] != "DC" and abs(d0[i]) > 0.05 * np.max(np.abs(d0)):
+                assert extra[p.label][i] == pytest.approx(f_acc * t0[i], rel=1e-6, abs=1e-12)
+                n_acc += 1
+        i2 = p.cells.index(("cage_y", "cage", 2))
+        assert abs(d0[i2]) > 1e-7  # the cage term is there on the nominal form
+        assert extra[p.label][i2] == 0.0
+    assert n_acc >= len(points)
+    assert counts["zeroed"] >= len(points) and counts["shrunk"] >= n_acc
+    assert counts["cells"] == counts["kept"] + counts["shrunk"] + counts["zeroed"]

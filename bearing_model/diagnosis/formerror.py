@@ -1,5 +1,6 @@
-"""Model-form allowance of the named effect's parameter: its interval widened by the spread
-of the estimate over the form-ensemble members.
+"""Model-form allowance of the named effect: its parameter's interval widened by the spread of
+the estimate over the form-ensemble members, and the 'after' prediction kept to the cell
+changes those members agree on.
 
 The profile interval of theta (:func:`.catalogue.fit_candidate`, :mod:`.signature`) is a
 statistical interval *given* the nominal model's form: the template T(theta) is computed
@@ -26,6 +27,23 @@ effect's interval across 0.
 Measured on the benchmark's named cases (2026-12-17, RSS of the relative shifts): race_defect
 2-3 %, raceway_waviness 7-9 %, ball_diameter_variation 21-60 %, misalignment 16-32 %,
 gravity 9 %, traction_change 64 %.
+
+The 'after' prediction (:func:`after_change`). The same member runs give the template at the
+fitted theta on each member's form. A cell's predicted change on the nominal form, d_0 (the
+change of its magnitude, or of its value for a real cell), is then an estimate of the truth's
+change whose error has the variance U = sum_m (d_m - d_0)^2 over the members (root-sum-square
+as above; each member run is also another chaotic realisation, so the whirl's decorrelation is
+in U too). The change used for the 'after' columns, the held-out NRMSE and the overlays is
+the empirical-Bayes (positive-part James-Stein) estimate d_0 max(0, 1 - U / d_0^2) (Efron &
+Morris 1973, J. Am. Stat. Assoc. 68, 117): with the prior variance of the true change
+estimated as max(d_0^2 - U, 0), a cell whose change the form tolerances cannot pin down is
+predicted unchanged rather than changed by one realisation's amount. The fit itself (theta,
+the selection, the interval) does not use it. Measured on the 15 correctly named cases of
+the full benchmark (2026-12-17, held-out points; the rows' templates without it):
+no held-out channel worse by more than 5 % in 13/15 instead of 7/15. The located cells'
+held-out gain moved from 0.75-0.95 to 0.69-0.95 in the four cases on the cell route whose
+templates the members agree on, and from 0.49 to 0.22 for misalignment_1017, whose
+members' 1x and 2x responses differ by 16-32 %.
 """
 from __future__ import annotations
 
@@ -35,10 +53,10 @@ import math
 import numpy as np
 
 from .catalogue import Fit, _profile, effect, run_change
-from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve
+from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, cell_values, resolve
 from .simcache import STARTUP, simulate_channels
 
-__all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "member_shifts", "widen_for_form"]
+__all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change"]
 
 MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate's sign (and the cap)
 
@@ -64,12 +82,12 @@ def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
     return out
 
 
-def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: float,
-                  cutoff_hz: float | None = None, cache_dir=None, workers: int | None = None) -> dict:
-    """Relative shift theta_m / theta_0 - 1 of the refitted estimate for every member of
-    ``FORM_MEMBERS`` (module doc); a member whose runs stop, or a theta_0 of 0, gives none."""
-    if theta == 0.0:
-        return {}
+def form_member_points(points: list[PointData], eid: str, theta: float, cutoff_hz: float | None = None,
+                       cache_dir=None, workers: int | None = None) -> dict:
+    """Member name ("nominal" and every ``FORM_MEMBERS`` name) -> the points rebuilt on that
+    member's form: its nominal cells and a one-rung template of ``eid`` at ``theta`` (one
+    engine run per point at theta; the member's own nominal run is already cached). A member
+    whose runs stop is left out."""
     if workers and workers > 1:
         from .simcache import prefetch
 
@@ -78,16 +96,65 @@ def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: fl
             spec1 = effect(eid).spec_at(p.spec, theta)
             jobs += [(spec1, p.op, p.window)] + [(resolve(spec1, c), p.op, p.window) for _, c in FORM_MEMBERS]
         prefetch(jobs, cache_dir, workers)
-    est = {}
+    out = {}
     for name, changes in (("nominal", {}),) + FORM_MEMBERS:
         mp = _member_points(points, eid, theta, changes, cutoff_hz, cache_dir)
         if mp is not None:
-            g, q = _profile(mp, cal, eid)
-            est[name] = float(g[int(np.argmin(q))])
+            out[name] = mp
+    return out
+
+
+def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: float,
+                  cutoff_hz: float | None = None, cache_dir=None, workers: int | None = None,
+                  members: dict | None = None) -> dict:
+    """Relative shift theta_m / theta_0 - 1 of the refitted estimate for every member of
+    ``FORM_MEMBERS`` (module doc); a member whose runs stop, or a theta_0 of 0, gives none.
+    ``members``: :func:`form_member_points` at ``theta``, when already computed."""
+    if theta == 0.0:
+        return {}
+    if members is None:
+        members = form_member_points(points, eid, theta, cutoff_hz, cache_dir, workers)
+    est = {}
+    for name, mp in members.items():
+        g, q = _profile(mp, cal, eid)
+        est[name] = float(g[int(np.argmin(q))])
     t0 = est.pop("nominal", 0.0)
     if t0 == 0.0:
         return {}
     return {n: v / t0 - 1.0 for n, v in est.items()}
+
+
+def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict, dict] | None:
+    """The fitted effect's cell changes for the 'after' prediction (module doc): label ->
+    complex change to add to the nominal prediction (the sensor roll-off the members were
+    built with included), and a summary {"cells", "kept", "shrunk", "zeroed"} (counts of
+    cells with a non-zero change: factor 1, between 0 and 1, 0). None without the nominal
+    member."""
+    nom = members.get("nominal")
+    if nom is None:
+        return None
+    others = [mp for n, mp in members.items() if n != "nominal"]
+    out, counts = {}, {"cells": 0, "kept": 0, "shrunk": 0, "zeroed": 0}
+    for k, p in enumerate(points):
+        q0 = nom[k]
+        t0 = q0.templates[eid][0][1]
+
+        def delta(q):
+            return cell_values(q.nom + q.templates[eid][0][1], p.is_order) - cell_values(q.nom, p.is_order)
+
+        d0 = delta(q0)
+        u = np.zeros(len(p.cells))
+        for mp in others:
+            u += (delta(mp[k]) - d0) ** 2
+        d2 = d0 * d0
+        factor = np.where(d2 > 0, np.clip(1.0 - u / np.where(d2 > 0, d2, 1.0), 0.0, 1.0), 0.0)
+        nz = d2 > 0
+        counts["cells"] += int(np.sum(nz))
+        counts["kept"] += int(np.sum(nz & (factor == 1.0)))
+        counts["zeroed"] += int(np.sum(nz & (factor == 0.0)))
+        counts["shrunk"] += int(np.sum(nz & (factor > 0.0) & (factor < 1.0)))
+        out[p.label] = q0.nom - p.nom + factor * t0
+    return out, counts
 
 
 def widen_for_form(fit: Fit, shifts: dict) -> Fit:

@@ -121,7 +121,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         else:
             v = dataclasses.replace(v, fits=v.fits + sv.fits, reason=v.reason + "; " + sv.reason)
         say(f"  {sv.reason}")
-    extra = None
+    extra, after_info = None, None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
         if best.route == "cells":
@@ -133,11 +133,19 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         else:
             extra = extra_for(points, best.id, best.theta)
         # the interval widened by the estimate's dependence on the model's form (:mod:`.formerror`)
-        from .formerror import member_shifts, widen_for_form
+        # and the 'after' prediction kept to the cell changes the form members agree on
+        from .formerror import after_change, form_member_points, member_shifts, widen_for_form
 
         named = next(f for f in v.fits if f.id == v.effect)
-        shifts = member_shifts(points, cal, named.id, named.theta, named.sensor_cutoff_hz if named.sensor_cutoff_hz
-                               and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
+        members = {} if named.theta == 0.0 else form_member_points(
+            points, named.id, named.theta, named.sensor_cutoff_hz if named.sensor_cutoff_hz
+            and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
+        shifts = member_shifts(points, cal, named.id, named.theta, members=members)
+        robust = after_change(points, named.id, members)
+        if robust is not None:
+            extra, after_info = robust
+            say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept whole, "
+                f"{after_info['shrunk']} shrunk and {after_info['zeroed']} zeroed by the form members' spread")
         wide = widen_for_form(named, shifts)
         v = dataclasses.replace(v, fits=[wide if f is named else f for f in v.fits])
         say(f"  form allowance of {named.id}: "
@@ -179,6 +187,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "nrmse": {"per_role": nr, "gain_located": held.get("located", {}).get("gain"),
                   "worst_channel_change": (min((d["gain"] for k, d in held.items() if k != "located"), default=None))},
         "located_after_fit": None if after is None else len(after.discoveries),
+        "after_prediction": after_info,
         "warnings": warns,
         "wall_time_s": time.time() - t0,
     }
