@@ -38,12 +38,15 @@ the empirical-Bayes (positive-part James-Stein) estimate d_0 max(0, 1 - U / d_0^
 Morris 1973, J. Am. Stat. Assoc. 68, 117): with the prior variance of the true change
 estimated as max(d_0^2 - U, 0), a cell whose change the form tolerances cannot pin down is
 predicted unchanged rather than changed by one realisation's amount. The fit itself (theta,
-the selection, the interval) does not use it. Measured on the 15 correctly named cases of
-the full benchmark (2026-12-17, held-out points; the rows' templates without it):
-no held-out channel worse by more than 5 % in 13/15 instead of 7/15. The located cells'
-held-out gain moved from 0.75-0.95 to 0.69-0.95 in the four cases on the cell route whose
-templates the members agree on, and from 0.49 to 0.22 for misalignment_1017, whose
-members' 1x and 2x responses differ by 16-32 %.
+the selection, the interval) does not use it. Measured on the full benchmark (2026-12-17,
+84 cases, the same verdicts and estimates with and without it), over the 15 correctly named
+cases' held-out points: no held-out channel worse by more than 5 % in 13/15 instead of 7/15
+(the two left: gas_drag_1006, whose accelerometers carry the fitted 6.5 kHz roll-off, -35 %,
+and ball_diameter_variation_1012's torque, -6.4 %). The located cells' held-out gain, median
+0.70 instead of 0.75, >= 30 % in 8/11 instead of 9/11: it fell where the members disagree
+on the located cells themselves (land_damping_1008 0.71 -> 0.46, ball_diameter_variation_1013
+0.42 -> 0.23, misalignment_1017 0.26 -> 0.12). Both parts of the target at once (gain >= 30 %
+and no channel worse by > 5 %): 8/11 instead of 5/11.
 """
 from __future__ import annotations
 
