@@ -412,3 +412,29 @@ def test_score_counts_the_signature_p_values_of_the_controls():
     assert s["ctrl_sig_p_below_0.01"][:2] == (3, 7)
     assert s["ctrl_sig_p_below_threshold"][:2] == (1, 7)
     assert s["ctrl_sig_p_expected_below_thr"] == pytest.approx(7 * 0.01 / 11)
+
+
+def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibrated_dc():
+    """nrmse_table: a gas-drag-like fit that mends the mean friction torque shows in the
+    torque's NRMSE; the probes' DC (offset calibrated) is left out, their order cells not."""
+    from bearing_model.diagnosis.compare import Calibration, PointData
+    from bearing_model.diagnosis.pipeline import nrmse_table
+    from bearing_model.parameters import OperatingPoint
+
+    cells = [("friction_torque", "stationary", "DC"), ("friction_torque", "cage", 3),
+             ("cage_y", "stationary", "DC"), ("cage_y", "cage", 2)]
+    is_order = np.array([False, True, False, True])
+    meas = np.array([0.012, 1e-4, 5e-5, 2e-6], complex)
+    nom = np.array([0.010, 1e-4, 0.0, 1e-6], complex)
+    n = len(cells)
+    p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000, 1000, 800), label="pt",
+                  window=0.08, cells=cells, is_order=is_order, meas=meas, sig_meas=np.ones(n), nom=nom,
+                  J_traction=np.zeros(n, complex), sig_form=np.zeros(n), role="heldout")
+    extra = {"pt": np.array([0.002, 0.0, 4e-5, 0.0], complex)}  # mends the torque DC, moves the probe DC
+    t = nrmse_table([p], Calibration(), extra, {cells[0]})["heldout"]
+    # torque: before ||(0.002, 0)|| / ||(0.012, 1e-4)||, after 0
+    assert t["friction_torque"]["before"] == pytest.approx(0.002 / math.hypot(0.012, 1e-4))
+    assert t["friction_torque"]["after"] == pytest.approx(0.0, abs=1e-12)
+    assert t["located"]["gain"] == pytest.approx(1.0)
+    # cage_y: its order cell only (1e-6 off out of 2e-6), the DC change is not seen
+    assert t["cage_y"]["before"] == pytest.approx(0.5) and t["cage_y"]["after"] == pytest.approx(0.5)

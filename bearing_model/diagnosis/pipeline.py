@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
-from .compare import calibrate, choose_roles, measured, predict, prepare_points, scored_mask
+from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import locate, summarize_cells
 from .recording import read_recording_set
 
@@ -38,8 +38,11 @@ __all__ = ["diagnose", "nrmse_table"]
 def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     """NRMSE per channel and role, before (nominal) and after (with ``extra``).
 
-    NRMSE_ch = ||m - p|| / ||m|| over the channel's scored cells (magnitudes; DC cells excluded
-    since offsets are calibrated), and the same over the located cells only."""
+    NRMSE_ch = ||m - p|| / ||m|| over the channel's scored cells (magnitudes of order cells,
+    band and DC values; the DC cells of the probes, ``OFFSET_CHANNELS``, are left out because
+    their offsets are calibrated), and the same over the located cells only. The DC cells of
+    the other channels are physics the model predicts (mean cage speed, mean friction torque:
+    the signatures of gas drag and of a traction change)."""
     acc: dict = {}
     for p in points:
         m = measured(p)
@@ -47,7 +50,7 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         a = predict(p, cal, None if extra is None else extra.get(p.label))
         sm = scored_mask(p)
         for i, c in enumerate(p.cells):
-            if not sm[i] or c[2] == "DC":
+            if not sm[i] or (c[2] == "DC" and c[0] in OFFSET_CHANNELS):
                 continue
             for key in ((p.role, c[0]),) + (((p.role, "located"),) if c in located_cells else ()):
                 d = acc.setdefault(key, [0.0, 0.0, 0.0])

@@ -197,7 +197,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               f"Solver: {d['solver']}; library: {', '.join(d['library'])}.", ""]
         for tt in d["terms"]:
             L.append(f"- {tt['expression']}")
-    L += ["", "## NRMSE per channel (order and band cells; before = nominal, after = fitted)", "",
+    L += ["", "## NRMSE per channel (order, band and DC cells, the probes' calibrated DC left out; before = nominal, after = fitted)", "",
           "| role | channel | before | after | gain |", "|---|---|---|---|---|"]
     for role, chans in res["nrmse"]["per_role"].items():
         for chn, v in chans.items():
