@@ -10,16 +10,18 @@ diagnosis runs blind on the recording folder. Engine runs are cached (``--cache`
 nominal model, its form ensemble and the candidate templates are computed once.
 
 Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
-663 s on the study runner, two local workers, the engine runs cached but the form-allowance
-runs; 1917 s on 2026-12-16 with the templates, chaos re-runs and null replicates computed in
-the run and the slower cell extraction):
+679 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
+with the templates, chaos re-runs and null replicates computed in the run and the slower
+cell extraction):
 
     locate 16/22, top-1 15/22 (one more case named wrongly: thermal_contraction_1005 as
     land_damping), top-3 15/22, parameter within 20 % 12/15, interval coverage
     12/15 (10/15 before the model-form allowance of bearing_model.diagnosis.formerror),
     false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2; held-out
-    NRMSE gain in the located cells median 0.75 (>= 30 % in 9/11), no held-out
-    channel worse by > 5 % in 7/15.
+    NRMSE gain in the located cells median 0.72 (>= 30 % in 10/12), no held-out channel
+    worse by > 5 % in 13/15, both at once in 9/12 (the 'after' prediction of
+    bearing_model.diagnosis.formerror and the DC cells counted in the NRMSE, both new that
+    day: 0.75, 9/11, 7/15 and 5/11 before; the verdicts and estimates are the same).
     The sensor cut-off profiled with the named effect (bearing_model.diagnosis.bandwidth,
     new that day) moved race_defect_1018 and _1019 from 30 % low to 12.5 % and 11.5 % low
     (cut-offs of 10.4 and 10.2 kHz fitted; the truth's is 8 kHz); gas_drag_1006 moved from

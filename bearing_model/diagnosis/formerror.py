@@ -46,7 +46,11 @@ and ball_diameter_variation_1012's torque, -6.4 %). The located cells' held-out 
 0.70 instead of 0.75, >= 30 % in 8/11 instead of 9/11: it fell where the members disagree
 on the located cells themselves (land_damping_1008 0.71 -> 0.46, ball_diameter_variation_1013
 0.42 -> 0.23, misalignment_1017 0.26 -> 0.12). Both parts of the target at once (gain >= 30 %
-and no channel worse by > 5 %): 8/11 instead of 5/11.
+and no channel worse by > 5 %): 8/11 instead of 5/11. These figures are of the NRMSE of that
+day, which left out every DC cell; with the DC cells the model predicts counted
+(:func:`.pipeline.nrmse_table`, the same day) they are 13/15, a median of 0.72, 10/12 and
+9/12 (the gas-drag cases' located cells are DC cells), and ball_diameter_variation_1012's
+torque is 10.8 % worse.
 """
 from __future__ import annotations
 
