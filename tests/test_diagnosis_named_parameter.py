@@ -189,5 +189,6 @@ def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch
         assert abs(d0[i2]) > 1e-7  # the cage term is there on the nominal form
         assert extra[p.label][i2] == 0.0
     assert n_acc >= len(points)
-    assert counts["zeroed"] >= len(points) and counts["shrunk"] >= n_acc
-    assert counts["cells"] == counts["kept"] + counts["shrunk"] + counts["zeroed"]
+    assert counts["zeroed"] >= len(points) and counts["kept"] >= n_acc
+    assert counts["cells"] == counts["kept"] + counts["zeroed"]
+    assert counts["median_factor_kept"] == pytest.approx(f_acc, abs=0.05)

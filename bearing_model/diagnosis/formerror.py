@@ -33,9 +33,10 @@ fitted theta on each member's form. A cell's predicted change on the nominal for
 change of its magnitude, or of its value for a real cell), is then an estimate of the truth's
 change whose error has the variance U = sum_m (d_m - d_0)^2 over the members (root-sum-square
 as above; each member run is also another chaotic realisation, so the whirl's decorrelation is
-in U too). The change used for the 'after' columns, the held-out NRMSE and the overlays is
-the empirical-Bayes (positive-part James-Stein) estimate d_0 max(0, 1 - U / d_0^2) (Efron &
-Morris 1973, J. Am. Stat. Assoc. 68, 117): with the prior variance of the true change
+in U too). The change used for the 'after' columns, the held-out NRMSE, the heat map after
+the fit and the spectra is the empirical-Bayes (positive-part James-Stein) estimate
+d_0 max(0, 1 - U / d_0^2) (Efron & Morris 1973, J. Am. Stat. Assoc. 68, 117; the orbit and
+time-series overlays are the engine run at theta): with the prior variance of the true change
 estimated as max(d_0^2 - U, 0), a cell whose change the form tolerances cannot pin down is
 predicted unchanged rather than changed by one realisation's amount. The fit itself (theta,
 the selection, the interval) does not use it. Measured on the full benchmark (2026-12-17,
@@ -134,14 +135,14 @@ def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: fl
 def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict, dict] | None:
     """The fitted effect's cell changes for the 'after' prediction (module doc): label ->
     complex change to add to the nominal prediction (the sensor roll-off the members were
-    built with included), and a summary {"cells", "kept", "shrunk", "zeroed"} (counts of
-    cells with a non-zero change: factor 1, between 0 and 1, 0). None without the nominal
+    built with included), and a summary: ``cells`` (cells with a non-zero change), ``kept``
+    (factor > 0), ``zeroed`` (factor 0) and ``median_factor_kept``. None without the nominal
     member."""
     nom = members.get("nominal")
     if nom is None:
         return None
     others = [mp for n, mp in members.items() if n != "nominal"]
-    out, counts = {}, {"cells": 0, "kept": 0, "shrunk": 0, "zeroed": 0}
+    out, factors = {}, []
     for k, p in enumerate(points):
         q0 = nom[k]
         t0 = q0.templates[eid][0][1]
@@ -155,13 +156,12 @@ def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict
             u += (delta(mp[k]) - d0) ** 2
         d2 = d0 * d0
         factor = np.where(d2 > 0, np.clip(1.0 - u / np.where(d2 > 0, d2, 1.0), 0.0, 1.0), 0.0)
-        nz = d2 > 0
-        counts["cells"] += int(np.sum(nz))
-        counts["kept"] += int(np.sum(nz & (factor == 1.0)))
-        counts["zeroed"] += int(np.sum(nz & (factor == 0.0)))
-        counts["shrunk"] += int(np.sum(nz & (factor > 0.0) & (factor < 1.0)))
+        factors.append(factor[d2 > 0])
         out[p.label] = q0.nom - p.nom + factor * t0
-    return out, counts
+    f = np.concatenate(factors) if factors else np.zeros(0)
+    kept = f[f > 0]
+    return out, {"cells": int(f.size), "kept": int(kept.size), "zeroed": int(f.size - kept.size),
+                 "median_factor_kept": float(np.median(kept)) if kept.size else None}
 
 
 def widen_for_form(fit: Fit, shifts: dict) -> Fit:

@@ -147,8 +147,9 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         robust = after_change(points, named.id, members)
         if robust is not None:
             extra, after_info = robust
-            say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept whole, "
-                f"{after_info['shrunk']} shrunk and {after_info['zeroed']} zeroed by the form members' spread")
+            say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept (median "
+                f"factor {after_info['median_factor_kept'] or 0.0:.2f}), {after_info['zeroed']} predicted unchanged "
+                "(the form members disagree on them by as much as the change)")
         wide = widen_for_form(named, shifts)
         v = dataclasses.replace(v, fits=[wide if f is named else f for f in v.fits])
         say(f"  form allowance of {named.id}: "

@@ -125,10 +125,11 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in fa["member_relative_shifts"].items()) + ".", ""]
         ap = res.get("after_prediction")
         if ap:
-            L += [f"The 'after' columns and overlays use the effect's cell changes shrunk by the form members' "
+            L += [f"The 'after' columns, heat map and spectra use the effect's cell changes shrunk by the form members' "
                   f"spread (empirical Bayes, bearing_model.diagnosis.formerror): of {ap['cells']} changed cells, "
-                  f"{ap['kept']} kept whole, {ap['shrunk']} shrunk, {ap['zeroed']} predicted unchanged (the members "
-                  "disagree on them by as much as the change).", ""]
+                  f"{ap['kept']} kept (median factor {ap['median_factor_kept'] or 0.0:.2f}), {ap['zeroed']} predicted "
+                  "unchanged (the members disagree on them by as much as the change). The orbit and time-series "
+                  "overlays are the engine run at the fitted value.", ""]
         if ro:
             L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
                   + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "
