@@ -192,3 +192,35 @@ def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch
     assert counts["zeroed"] >= len(points) and counts["kept"] >= n_acc
     assert counts["cells"] == counts["kept"] + counts["zeroed"]
     assert counts["median_factor_kept"] == pytest.approx(f_acc, abs=0.05)
+
+
+def test_cutoff_is_profiled_only_when_the_template_can_identify_it():
+    """attenuable_chi2 against its formula on two synthetic cells: an accelerometer band at
+    8 kHz (a 5 kHz first-order roll-off removes 1 - 1/sqrt(1 + 1.6^2) = 47 % of it) and the
+    torque DC (untouched). A DC-only template is returned unprofiled, without engine runs."""
+    from bearing_model.diagnosis.bandwidth import MIN_CUTOFF_HZ, attenuable_chi2
+    from bearing_model.diagnosis.compare import Calibration, PointData
+    from bearing_model.parameters import OperatingPoint
+
+    cells = [("outer_ring_accel_y", "stationary", "band:7000-9000Hz"), ("friction_torque", "stationary", "DC")]
+
+    def point(template):
+        p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000, 1000, 800), label="pt",
+                      window=0.08, cells=cells, is_order=np.zeros(2, bool), meas=np.array([1.0, 0.01], complex),
+                      sig_meas=np.array([0.1, 1e-4]), nom=np.array([1.0, 0.01], complex),
+                      J_traction=np.zeros(2, complex), sig_form=np.array([0.0, 0.0]),
+                      sim_channels={"cage_speed": np.full(4, 400.0)})
+        p.templates["race_defect"] = [(1e-6, np.asarray(template, complex))]
+        p.template_ref["race_defect"] = 1e-6
+        return p
+
+    a = 1.0 - 1.0 / math.sqrt(1.0 + (8000.0 / MIN_CUTOFF_HZ) ** 2)
+    both = point([0.5, 2e-4])
+    assert attenuable_chi2([both], "race_defect", 1e-6) == pytest.approx((a * 0.5 / 0.1) ** 2, rel=1e-9)
+    assert attenuable_chi2([both], "race_defect", 2e-6) == pytest.approx((a * 1.0 / 0.1) ** 2, rel=1e-9)
+    dc = point([0.0, 5e-4])  # a 5-sigma torque change, nothing a roll-off can touch
+    assert attenuable_chi2([dc], "race_defect", 1e-6) == 0.0
+    fit = catalogue.Fit("race_defect", 1e-6, (0.8e-6, 1.2e-6), 0.0, 0.0, 2, 25.0, 1.0, 1.0)
+    same, extra = profile_cutoff([dc], Calibration(), fit)
+    assert same is fit and same.sensor_cutoff_hz is None
+    assert extra["pt"] == pytest.approx(np.array([0.0, 5e-4], complex))

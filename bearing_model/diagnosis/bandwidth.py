@@ -24,6 +24,21 @@ Only the winner is profiled, after the selection (:func:`.catalogue.select`): th
 compete on equal terms, without a freedom only some of them could use, and the selection's
 scores (Delta BIC, leave-one-point-out and held-out gains) are left as they were.
 
+The cut-off is profiled only when the effect's template can identify it: when the strongest
+roll-off searched (``MIN_CUTOFF_HZ``) changes the template's chi^2 over the training points'
+scored cells, sum_i (a_i d_i)^2 / (sigma_meas,i^2 + sigma_form,i^2) with a_i = 1 - |H(f_i)|
+the first-order attenuation at the cell's frequency and d_i the template's change of the cell,
+by at least ``MIN_ATTENUABLE_CHI2`` (2.71, the level of a 90 % profile interval)
+(:func:`attenuable_chi2`). Below that the cut-off is not identified through the effect, and
+profiling it would calibrate the sensor bandwidth on the nominal's own high-frequency
+content, the global calibration left out above. Measured on the full benchmark's named
+cases on the cell route (2026-12-17): race_defect_1018 / _1019 635 / 1273 and
+misalignment_1017 9.9, profiled; raceway_waviness 0.9-1.1 (its Z+1 orders lie at 0.7-1.7
+kHz), land_damping 0.9-1.7, thermal_contraction_1004 0.7, gas_drag 0.2-0.3, not profiled.
+Before this rule the last four were profiled too and were fitted cut-offs of 5.0-10.8 kHz
+(truth 8 kHz) from cells their templates barely touch; gas_drag_1006's estimate moved
+from +20 % to +45 % with it, and its held-out accelerometers came out 35 % worse.
+
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
 ``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the whole-signature null draws
@@ -37,12 +52,32 @@ import math
 import numpy as np
 
 from .catalogue import (Fit, _profile, compute_templates, change, effect, fit_candidate, profile_interval)
-from .compare import Calibration, PointData, _sim_features, _vector
+from .compare import Calibration, PointData, _sim_features, _vector, cell_values, scored_mask
 
-__all__ = ["MIN_CUTOFF_HZ", "profile_cutoff", "filtered_points"]
+__all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points"]
 
 MIN_CUTOFF_HZ = 5000.0  #: lowest sensor cut-off profiled [Hz] (= the signature null's lowest)
 N_GRID = 9              #: coarse grid points in 1/fc, from 0 to 1/MIN_CUTOFF_HZ
+MIN_ATTENUABLE_CHI2 = 2.71  #: the template chi^2 the strongest roll-off must change to be profiled
+
+
+def attenuable_chi2(points: list[PointData], eid: str, theta: float) -> float:
+    """sum over the training points' scored cells of (a_i d_i)^2 / (sigma_meas^2 + sigma_form^2),
+    d_i the change of the cell by ``eid`` at ``theta`` (magnitude of an order cell, value of a
+    real cell) and a_i = 1 - 1 / sqrt(1 + (f_i / MIN_CUTOFF_HZ)^2) the attenuation of a
+    first-order roll-off at ``MIN_CUTOFF_HZ`` at the cell's frequency f_i [Hz] (module doc)."""
+    from .signature import _cell_freq
+
+    s = 0.0
+    for p in points:
+        if p.role != "train":
+            continue
+        d = cell_values(p.nom + change(p, eid, theta), p.is_order) - cell_values(p.nom, p.is_order)
+        var = p.sig_meas ** 2 + p.sig_form ** 2
+        a = 1.0 - 1.0 / np.sqrt(1.0 + (_cell_freq(p) / MIN_CUTOFF_HZ) ** 2)
+        ok = scored_mask(p) & (var > 0)
+        s += float(np.sum((a[ok] * d[ok]) ** 2 / var[ok]))
+    return s
 
 
 def filtered_points(points: list[PointData], eid: str, cutoff_hz: float | None, cache_dir=None) -> list:
@@ -79,8 +114,16 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     """The named candidate ``fit`` (cell route) refitted with the sensor cut-off profiled
     (module doc). Returns the fit with ``theta``, ``interval`` and ``sensor_cutoff_hz`` set
     (the selection's scores kept) and ``extra``: label -> complex cell change of the fitted
-    model (effect and roll-off) against the nominal cells ``p.nom``."""
+    model (effect and roll-off) against the nominal cells ``p.nom``. When the effect's
+    template cannot identify the cut-off (:func:`attenuable_chi2` below
+    ``MIN_ATTENUABLE_CHI2``) ``fit`` is returned as it is (``sensor_cutoff_hz`` None)."""
     eid = fit.id
+    s = attenuable_chi2(points, eid, fit.theta)
+    if s < MIN_ATTENUABLE_CHI2:
+        if progress:
+            progress(f"  sensor roll-off not profiled with {eid}: a {MIN_CUTOFF_HZ:.0f} Hz roll-off changes its "
+                     f"template by chi^2 {s:.2f} < {MIN_ATTENUABLE_CHI2} (not identified through the effect)")
+        return fit, {p.label: change(p, eid, fit.theta) for p in points}
     profiles: dict = {}
 
     def evaluate(u):
