@@ -10,23 +10,23 @@ diagnosis runs blind on the recording folder. Engine runs are cached (``--cache`
 nominal model, its form ensemble and the candidate templates are computed once.
 
 Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
-679 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
+669 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
 with the templates, chaos re-runs and null replicates computed in the run and the slower
 cell extraction):
 
     locate 16/22, top-1 15/22 (one more case named wrongly: thermal_contraction_1005 as
-    land_damping), top-3 15/22, parameter within 20 % 12/15, interval coverage
-    12/15 (10/15 before the model-form allowance of bearing_model.diagnosis.formerror),
-    false discoveries 0/60 controls, out-of-catalogue answered "unexplained" 2/2; held-out
-    NRMSE gain in the located cells median 0.72 (>= 30 % in 10/12), no held-out channel
-    worse by > 5 % in 13/15, both at once in 9/12 (the 'after' prediction of
-    bearing_model.diagnosis.formerror and the DC cells counted in the NRMSE, both new that
-    day: 0.75, 9/11, 7/15 and 5/11 before; the verdicts and estimates are the same).
-    The sensor cut-off profiled with the named effect (bearing_model.diagnosis.bandwidth,
-    new that day) moved race_defect_1018 and _1019 from 30 % low to 12.5 % and 11.5 % low
-    (cut-offs of 10.4 and 10.2 kHz fitted; the truth's is 8 kHz); gas_drag_1006 moved from
-    +20 % to +45 %, inside its interval (a flat profile with two dips: at the fitted cut-off
-    of 6.5 kHz chi^2 is 796.1 at 9.6 and 794.8 at 11.6). The three intervals that miss:
+    land_damping), top-3 15/22, parameter within 20 % 13/15 (gas_drag_1006 at 20.0 %,
+    inside only just), interval coverage 12/15 (10/15 before the model-form allowance of
+    bearing_model.diagnosis.formerror), false discoveries 0/60 controls, out-of-catalogue
+    answered "unexplained" 2/2; held-out NRMSE gain in the located cells median 0.75
+    (>= 30 % in 10/12), no held-out channel worse by > 5 % in 14/15, both at once in 10/12.
+    New that day: the 'after' prediction of bearing_model.diagnosis.formerror, the DC cells
+    counted in the NRMSE, and the cut-off profiled only where the template identifies it
+    (bearing_model.diagnosis.bandwidth); before them 12/15 within 20 %, median 0.75, 9/11,
+    7/15 and 5/11, with the same verdicts.
+    The sensor cut-off profiled with the named effect (bearing_model.diagnosis.bandwidth)
+    moved race_defect_1018 and _1019 from 30 % low to 12.5 % and 11.5 % low (cut-offs of
+    10.4 and 10.2 kHz fitted; the truth's is 8 kHz). The three intervals that miss:
     race_defect_1018 and _1019 (0.82-0.95 of the truth) and gravity_1020 (1.42-2.00).
     Named through the whole-signature route (bearing_model.diagnosis.signature):
     traction_change_1011, ball_diameter_variation_1012 and _1013, misalignment_1016,

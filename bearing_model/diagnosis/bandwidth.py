@@ -37,7 +37,11 @@ misalignment_1017 9.9, profiled; raceway_waviness 0.9-1.1 (its Z+1 orders lie at
 kHz), land_damping 0.9-1.7, thermal_contraction_1004 0.7, gas_drag 0.2-0.3, not profiled.
 Before this rule the last four were profiled too and were fitted cut-offs of 5.0-10.8 kHz
 (truth 8 kHz) from cells their templates barely touch; gas_drag_1006's estimate moved
-from +20 % to +45 % with it, and its held-out accelerometers came out 35 % worse.
+from +20 % to +45 % with it, and its held-out accelerometers came out 35 % worse. With the
+rule (same benchmark, same day): gas_drag_1006 9.6 against 8.0 (+20.0 %, inside 20 % only
+just), its worst held-out channel -0.2 %; land_damping_1009 +8 % (was 0 %); the other
+estimates and all verdicts unchanged; parameter within 20 % 13/15 (12/15), no held-out
+channel worse by > 5 % 14/15 (13/15).
 
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
