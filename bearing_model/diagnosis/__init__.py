@@ -21,10 +21,12 @@ module              responsibility
                     template against the residuals with a correlated model-form covariance
                     (diagonal + coherent form, traction, gain, offset, roll-off directions),
                     p-values from a parametric-bootstrap null of the nominal model
-``bandwidth``       the named effect's parameter refitted with the sensor cut-off profiled
-                    (the recordings state no bandwidth; no new engine run)
+``bandwidth``       the named effect's parameter refitted with the sensor cut-off profiled,
+                    where the effect's cells identify it (the recordings state no bandwidth;
+                    no new engine run)
 ``formerror``       the named parameter's interval widened by its dependence on the model's
-                    form (refits with every form-ensemble member's template)
+                    form (refits with every form-ensemble member's template), and the
+                    'after' prediction kept to the cell changes the members agree on
 ``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
                     shaped library of the synchronously averaged residual (a fitted term,
                     not a named effect)

@@ -55,8 +55,9 @@ import math
 
 import numpy as np
 
-from .catalogue import (Fit, _profile, compute_templates, change, effect, fit_candidate, profile_interval)
-from .compare import Calibration, PointData, _sim_features, _vector, cell_values, scored_mask
+from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, profile_interval,
+                        value_change)
+from .compare import Calibration, PointData, _sim_features, _vector, scored_mask
 
 __all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points"]
 
@@ -76,7 +77,7 @@ def attenuable_chi2(points: list[PointData], eid: str, theta: float) -> float:
     for p in points:
         if p.role != "train":
             continue
-        d = cell_values(p.nom + change(p, eid, theta), p.is_order) - cell_values(p.nom, p.is_order)
+        d = value_change(p, eid, theta)
         var = p.sig_meas ** 2 + p.sig_form ** 2
         a = 1.0 - 1.0 / np.sqrt(1.0 + (_cell_freq(p) / MIN_CUTOFF_HZ) ** 2)
         ok = scored_mask(p) & (var > 0)
@@ -127,7 +128,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
         if progress:
             progress(f"  sensor roll-off not profiled with {eid}: a {MIN_CUTOFF_HZ:.0f} Hz roll-off changes its "
                      f"template by chi^2 {s:.2f} < {MIN_ATTENUABLE_CHI2} (not identified through the effect)")
-        return fit, {p.label: change(p, eid, fit.theta) for p in points}
+        return fit, extra_for(points, eid, fit.theta)
     profiles: dict = {}
 
     def evaluate(u):
@@ -158,7 +159,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
                  + ("no roll-off fits best" if fc is None else f"cut-off {fc:.0f} Hz fits best")
                  + f" (chi^2 {float(np.min(profiles[u_best][1])):.1f} against {float(np.min(profiles[0.0][1])):.1f} without)")
     if fc is None:
-        return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), {p.label: change(p, eid, fit.theta) for p in points}
+        return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), extra_for(points, eid, fit.theta)
     fp = filtered_points(points, eid, fc, cache_dir)
     g = fit_candidate(fp, cal, eid, fit.signature_hits, located)
     # one secant step at the new theta (as refine_candidate): a rung there, if none is near

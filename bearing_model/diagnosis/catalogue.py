@@ -54,7 +54,7 @@ from typing import Callable
 import numpy as np
 
 from ..parameters import BearingSpec
-from .compare import Calibration, PointData, cell_z, magnitude_change, predict, scored_mask
+from .compare import Calibration, PointData, cell_values, cell_z, magnitude_change, predict, scored_mask
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["Effect", "CATALOGUE", "EFFECT_IDS", "screen", "compute_templates", "fit_candidate", "select",
@@ -212,6 +212,12 @@ def change(p: PointData, eid: str, theta: float) -> np.ndarray:
             return cs[k] + w * (cs[k + 1] - cs[k])
     w = (theta - th[-2]) / (th[-1] - th[-2])
     return cs[-2] + w * (cs[-1] - cs[-2])
+
+
+def value_change(p: PointData, eid: str, theta: float) -> np.ndarray:
+    """Change of every cell's compared value (magnitude of an order cell, value of a real
+    cell) by candidate ``eid`` at ``theta`` at point ``p`` (:func:`change`)."""
+    return cell_values(p.nom + change(p, eid, theta), p.is_order) - cell_values(p.nom, p.is_order)
 
 
 def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: float | None = None) -> np.ndarray:

@@ -61,8 +61,8 @@ import math
 
 import numpy as np
 
-from .catalogue import Fit, _profile, effect, run_change
-from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, cell_values, resolve
+from .catalogue import Fit, _profile, effect, run_change, value_change
+from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change"]
@@ -146,15 +146,11 @@ def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict
     out, factors = {}, []
     for k, p in enumerate(points):
         q0 = nom[k]
-        t0 = q0.templates[eid][0][1]
-
-        def delta(q):
-            return cell_values(q.nom + q.templates[eid][0][1], p.is_order) - cell_values(q.nom, p.is_order)
-
-        d0 = delta(q0)
+        theta, t0 = q0.templates[eid][0]
+        d0 = value_change(q0, eid, theta)
         u = np.zeros(len(p.cells))
         for mp in others:
-            u += (delta(mp[k]) - d0) ** 2
+            u += (value_change(mp[k], eid, theta) - d0) ** 2
         d2 = d0 * d0
         factor = np.where(d2 > 0, np.clip(1.0 - u / np.where(d2 > 0, d2, 1.0), 0.0, 1.0), 0.0)
         factors.append(factor[d2 > 0])

@@ -11,9 +11,11 @@ Steps (each module's doc gives the details):
    linearised templates, select by BIC + leave-one-point-out (:mod:`.catalogue`);
 4b. if no cell is significant on its own: test every candidate's whole signature with a
    correlated model-form covariance and a bootstrap-calibrated null (:mod:`.signature`);
-4c. a candidate named by the cell route is refitted with the sensor cut-off profiled
-   (:mod:`.bandwidth`: the recordings state no sensor bandwidth); the named parameter's
-   interval is widened by its dependence on the model's form (:mod:`.formerror`);
+4c. a candidate named by the cell route is refitted with the sensor cut-off profiled where
+   its cells identify it (:mod:`.bandwidth`: the recordings state no sensor bandwidth); the
+   named parameter's interval is widened by its dependence on the model's form, and the
+   'after' prediction is kept to the cell changes the form members agree on
+   (:mod:`.formerror`);
 5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
 """
