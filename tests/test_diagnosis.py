@@ -9,7 +9,7 @@ import pytest
 
 from bearing_model.diagnosis import recording as R
 from bearing_model.diagnosis.catalogue import CATALOGUE, EFFECT_IDS, screen
-from bearing_model.diagnosis.discrepancy import stlsq
+from bearing_model.diagnosis.discrepancy import best_subset_loo
 from bearing_model.diagnosis.features import extract_features
 from bearing_model.diagnosis.locate import benjamini_hochberg
 from bearing_model.parameters import BearingSpec
@@ -207,12 +207,24 @@ def test_benjamini_hochberg():
     assert not benjamini_hochberg(np.linspace(0.2, 1.0, 50), 0.05).any()
 
 
-def test_stlsq_recovers_sparse_terms():
+def test_best_subset_recovers_sparse_terms_and_declines_to_interpolate():
+    """Noise-free data of two library terms: the cross-validated support is exactly those
+    two (a superset predicts as well and loses the tie). Four points of a pure offset plus a
+    small alternating part: an interpolating fit of four terms is never tried, and the
+    constant alone predicts each left-out point better than nothing."""
     x = np.linspace(0.5, 2.0, 12)
     lib = np.column_stack([np.ones_like(x), x, x * x, x ** 3])
-    y = 2.0 + 3.0 * x * x
-    xi = stlsq(lib, y, threshold=0.1)
+    xi, loo, loo0 = best_subset_loo(lib, 2.0 + 3.0 * x * x)
     np.testing.assert_allclose(xi, [2.0, 0.0, 3.0, 0.0], atol=1e-9)
+    assert loo < 1e-12 < loo0
+    w = np.array([0.8, 0.8, 1.2, 1.2])
+    X = np.column_stack([np.ones(4), w, w * w, [1.0, 1.2, 1.0, 1.2]])
+    xi, loo, loo0 = best_subset_loo(X, 5.0 + np.array([0.1, -0.1, -0.1, 0.1]))
+    np.testing.assert_allclose(xi, [5.0, 0.0, 0.0, 0.0], atol=1e-9)
+    assert loo < 0.1 * loo0
+    # residuals that no support predicts out of sample (a sign flip at every point): no correction
+    xi, loo, loo0 = best_subset_loo(X, np.array([1.0, -1.0, -1.0, 1.0]))
+    assert not np.any(xi) and loo == loo0
 
 
 def test_catalogue_ids_and_mapping():

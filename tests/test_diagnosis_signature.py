@@ -107,3 +107,44 @@ def test_member_departures_count_once_in_the_covariance():
     null = _point(10.0 + 3.0 * form + rng.standard_normal(n), tmpl, form)
     null.chaos_var = np.zeros(n)
     assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0
+
+
+def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict):
+    """signature_route with its engine-bound parts replaced: every candidate's observed Delta
+    ``deltas``, a null of mean ``null_mean`` for all, and held-out / left-out gains ``gains``."""
+    from bearing_model.diagnosis import catalogue
+
+    class P:  # only what the route reads besides the replaced functions
+        def __init__(self, label, role):
+            self.label, self.role, self.templates = label, role, {}
+
+    points = [P("a", "train"), P("b", "train"), P("c", "heldout")]
+    ids = list(catalogue.EFFECT_IDS)
+    cells = [("a", ("cage_orbit", "cage", k)) for k in range(10)]
+
+    def group_test(pts, cal, eids, roll_off=True):
+        return [S.GroupTest(e, 1.0, deltas.get(e, 0.1), 1.0, 10, np.array([0.0, 1.0]), np.array([1.0, 0.0]),
+                            np.linspace(1.0, 0.1, 10), cells) for e in eids]
+
+    rng = np.random.default_rng(3)
+    null = {e: null_mean * rng.chisquare(1, 200) for e in ids}
+    monkeypatch.setattr(catalogue, "compute_templates", lambda *a, **k: None)
+    monkeypatch.setattr(S, "ensure_chaos", lambda *a, **k: None)
+    monkeypatch.setattr(S, "group_test", group_test)
+    monkeypatch.setattr(S, "null_replicates", lambda *a, **k: null)
+    monkeypatch.setattr(S, "point_gain", lambda pts, cal, eid, th, roll_off=True: gains.get(eid, -1.0))
+    return S.signature_route(points, Calibration())
+
+
+def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypatch):
+    """Rejecting 'model + noise + form error' along a candidate's template locates a mismatch
+    even when the fit along it makes the points it was not fitted on worse: the verdict is
+    then 'unexplained' with that candidate's cells located, not 'none'; a Delta the null
+    reaches often stays 'none'; one that validates is named."""
+    v, located, info = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": -5.0})
+    assert v.verdict == "unexplained" and v.effect is None
+    assert "gravity" in v.reason and located and {d["via"] for d in located} == {"signature of gravity"}
+    v, located, _ = _route_with(monkeypatch, {"gravity": 3.0}, 1.0, {"gravity": -5.0})
+    assert v.verdict == "none" and not located
+    v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0})
+    assert v.verdict == "named" and v.effect == "gravity" and located

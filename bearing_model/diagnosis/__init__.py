@@ -27,9 +27,9 @@ module              responsibility
 ``formerror``       the named parameter's interval widened by its dependence on the model's
                     form (refits with every form-ensemble member's template), and the
                     'after' prediction kept to the cell changes the members agree on
-``discrepancy``     unexplained residual: sequentially thresholded least squares on a physics-
-                    shaped library of the synchronously averaged residual (a fitted term,
-                    not a named effect)
+``discrepancy``     unexplained residual: best-subset regression on a physics-shaped library
+                    of the synchronously averaged residual, the support chosen by leave-one-
+                    point-out cross-validation (a fitted term, not a named effect)
 ``report``          ``report.md`` + PNG figures; ``verdict.json``
 ``pipeline``        :func:`diagnose` (``bearing-sim diagnose <folder> --out <dir>``)
 ``benchmark``       concealed-effect cases from seeds, C1-C4 checks, blind scores, table
@@ -48,8 +48,11 @@ Signature route (:func:`.signature.signature_route`), when the rules above give 
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
 the catalogue), its fitted value improves the held-out points and its leave-one-point-out
 fits improve the left-out points. ``named``: the smallest p leads the next passing one by a
-decade; ``ambiguous`` otherwise; ``none`` when none passes. The located cells are then the
-ones that carry the largest shares of the candidate's statistic (marked ``via``).
+decade; ``ambiguous`` otherwise; ``unexplained`` when none passes but some candidate's
+p-value is below the threshold (a mismatch is located along its template, and the fit along
+it does not carry to the points it was not fitted on); ``none`` otherwise. The located
+cells are then the ones that carry the largest shares of the candidates' statistics (marked
+``via``).
 
 Quick use::
 

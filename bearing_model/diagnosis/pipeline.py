@@ -16,7 +16,8 @@ Steps (each module's doc gives the details):
    named parameter's interval is widened by its dependence on the model's form, and the
    'after' prediction is kept to the cell changes the form members agree on
    (:mod:`.formerror`);
-5. if unexplained: a sparse-regression correction of the located cells (:mod:`.discrepancy`);
+5. if unexplained (cells located, or a whole signature significant, and no candidate
+   validated): a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
 """
 from __future__ import annotations
@@ -162,9 +163,16 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     if v.verdict == "unexplained":
         from .discrepancy import fit_discrepancy
 
-        disc = fit_discrepancy(points, cal, loc)
+        # the cells located by the cell route, strongest first, else the signature route's
+        # (the largest shares of the significant candidates' statistic)
+        cells = ([(d["channel"], d["frame"], d["order"]) for d in summarize_cells(loc, top=12)] if loc.discoveries
+                 else [(d["channel"], d["frame"], d["order"])
+                       for d in sorted(sig_located, key=lambda d: -d.get("share_of_delta", 0.0))])
+        disc = fit_discrepancy(points, cal, cells)
         extra = disc.get("extra")
-    all_cells = loc.located_cells(("train", "heldout"))
+    # the located cells of either route (the signature route's are cells of training points;
+    # the NRMSE's "located" row counts the same cells at every point)
+    all_cells = loc.located_cells(("train", "heldout")) | {(d["channel"], d["frame"], d["order"]) for d in sig_located}
     nr = nrmse_table(points, cal, extra, all_cells)
     after = locate(points, cal, extra=extra) if extra is not None else None
     located = [{"channel": d["channel"], "frame": d["frame"], "order": d["order"],

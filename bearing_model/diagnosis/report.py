@@ -174,7 +174,8 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                      f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | {f['loo_chi2_gain']:.1f} | "
                      f"{f['passes']} |")
         if any(d.get("via") for d in res["located"]):
-            L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta:", "",
+            L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
+                  "unexplained verdict, of every candidate below the threshold:", "",
                   "| channel | frame | order/band | point | share |", "|---|---|---|---|---|"]
             for d in res["located"]:
                 if d.get("via"):
@@ -196,8 +197,13 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         d = res["discrepancy"]
         L += ["", "## Fitted correction term (not a named physical effect)", "",
               f"Solver: {d['solver']}; library: {', '.join(d['library'])}.", ""]
+        L += ["Each cell's support is chosen by leave-one-training-point-out cross-validation; the figures are "
+              "the noise-weighted squared errors of predicting each training point from the others, with the "
+              "term and without any correction. The held-out rows of the NRMSE table below show whether it "
+              "carries to the points it was not fitted on.", ""]
         for tt in d["terms"]:
-            L.append(f"- {tt['expression']}")
+            L.append(f"- {tt['expression']} (cross-validation {tt['loo_weighted_sse']:.3g}; uncorrected "
+                     f"{tt['loo_weighted_sse_uncorrected']:.3g})")
     L += ["", "## NRMSE per channel (order, band and DC cells, the probes' calibrated DC left out; before = nominal, after = fitted)", "",
           "| role | channel | before | after | gain |", "|---|---|---|---|---|"]
     for role, chans in res["nrmse"]["per_role"].items():

@@ -419,9 +419,11 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
 
     A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
     (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) and the
-    leave-one-training-point-out fits improve the left-out points. Returns
+    leave-one-training-point-out fits improve the left-out points. A candidate below the
+    p threshold whose fits do not validate still locates a mismatch: with no candidate
+    passing, the verdict is then "unexplained". Returns
     ``(verdict, located, info)``: a :class:`.catalogue.Verdict` "named" / "ambiguous" /
-    "none" whose fits are this route's (``route`` "signature"), the located cells (largest
+    "unexplained" / "none" whose fits are this route's (``route`` "signature"), the located cells (largest
     shares of Delta of the named or tied candidates) and a dict for the report."""
     from .catalogue import (EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, jackknife_widen,
                             ladder_values, profile_interval)
@@ -480,7 +482,34 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     info = {"replicates": int(min(len(v) for v in nulls.values())), "threshold_p": thr,
             "null": {e: {"mean": fit_null(v).mean, "sd": fit_null(v).sd} for e, v in nulls.items()},
             "p": {f.id: f.signature_p for f in fits}}
+
+    def cells_of(sel):  # the located cells: the largest shares of each selected candidate's Delta
+        out = []
+        for f in sel:
+            g = next(t for t in tests if t.id == f.id)
+            if g.contrib is None:
+                continue
+            for i in np.argsort(-g.contrib)[:SIGNATURE_CELLS]:
+                lab, c = g.cells[i]
+                out.append({"channel": c[0], "frame": c[1], "order": c[2], "operating_point": lab,
+                            "role": "train", "p": f.signature_p, "via": f"signature of {f.id}",
+                            "share_of_delta": float(g.contrib[i] / max(np.sum(g.contrib), 1e-300))})
+        return out
+
     if not passing:
+        significant = [f for f in fits if f.signature_p < thr]
+        if significant:
+            # the null "model + noise + form error" is rejected along these directions, but
+            # no fit along them carries to the points it was not fitted on: a mismatch is
+            # located and the catalogue does not explain it
+            why = ("signature route: the recording departs from the nominal model along "
+                   + ", ".join(f"{f.id} (p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
+                   + ", but no fit along them validates ("
+                   + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}, leave-one-point-out gain "
+                               f"{f.loo_gain:.1f}" for f in significant) + ")")
+            if not held:
+                why += "; with fewer than 4 operating points no point is held out"
+            return Verdict("unexplained", None, fits, why), cells_of(significant), dict(info, reason=why)
         b = fits[0]
         why = (f"signature route: no candidate passes (best {b.id}: p {b.signature_p:.2g} against "
                f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})")
@@ -490,16 +519,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     best = passing[0]
     lp = lambda f: -math.log10(max(f.signature_p, 1e-300))  # noqa: E731
     tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
-    located = []
-    for f in [best] + tied:
-        g = next(t for t in tests if t.id == f.id)
-        if g.contrib is None:
-            continue
-        for i in np.argsort(-g.contrib)[:SIGNATURE_CELLS]:
-            lab, c = g.cells[i]
-            located.append({"channel": c[0], "frame": c[1], "order": c[2], "operating_point": lab,
-                            "role": "train", "p": f.signature_p, "via": f"signature of {f.id}",
-                            "share_of_delta": float(g.contrib[i] / max(np.sum(g.contrib), 1e-300))})
+    located = cells_of([best] + tied)
     why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
            f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}, "
            f"leave-one-point-out gain {best.loo_gain:.1f}")
