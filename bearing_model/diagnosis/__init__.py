@@ -63,9 +63,9 @@ Quick use::
 Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
 0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder) and
 one per refinement; when the signature route runs, three runs per point for every
-candidate and 24 null replicates per point. All are cached on disk (:mod:`.simcache`), so a
-second recording set at the same points costs little; ``workers`` computes them on several
-processes (the CLI uses one per core).
+candidate, 24 null replicates and 8 chaos re-runs of the nominal model per point. All are
+cached on disk (:mod:`.simcache`), so a second recording set at the same points costs
+little; ``workers`` computes them on several processes (the CLI uses one per core).
 """
 from .pipeline import diagnose
 
