@@ -10,35 +10,41 @@ diagnosis runs blind on the recording folder. Engine runs are cached (``--cache`
 nominal model, its form ensemble and the candidate templates are computed once.
 
 Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
-669 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
+693 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
 with the templates, chaos re-runs and null replicates computed in the run and the slower
 cell extraction):
 
-    locate 16/22, top-1 15/22 (one more case named wrongly: thermal_contraction_1005 as
-    land_damping), top-3 15/22, parameter within 20 % 13/15 (gas_drag_1006 at 20.0 %,
-    inside only just), interval coverage 12/15 (10/15 before the model-form allowance of
-    bearing_model.diagnosis.formerror), false discoveries 0/60 controls, out-of-catalogue
-    answered "unexplained" 2/2; held-out NRMSE gain in the located cells median 0.75
-    (>= 30 % in 10/12), no held-out channel worse by > 5 % in 14/15, both at once in 10/12.
-    New that day: the 'after' prediction of bearing_model.diagnosis.formerror, the DC cells
-    counted in the NRMSE, and the cut-off profiled only where the template identifies it
-    (bearing_model.diagnosis.bandwidth); before them 12/15 within 20 %, median 0.75, 9/11,
-    7/15 and 5/11, with the same verdicts.
+    locate 19/22, top-1 16/22 (one more case named wrongly: thermal_contraction_1005 as
+    land_damping), top-3 16/22, parameter within 20 % 13/16 (gas_drag_1006 at 20.0 %,
+    inside only just; outside: pocket_wear_1003 46 %, gas_drag_1007 36 %, gravity_1020
+    68 %), interval coverage 13/16, false discoveries 1/60 controls (control_5006:
+    "unexplained", its cage-imbalance signature at p 4.2e-4 against 9.1e-4),
+    out-of-catalogue answered "unexplained" 2/2; held-out NRMSE gain in the located cells
+    median 0.56 (>= 30 % in 10/16), no held-out channel worse by > 5 % in 15/16.
+    New that day:
+    - a whole signature below the route's threshold whose fit does not validate answers
+      "unexplained" with its cells located (was "none"): traction_change_1010 and
+      gravity_1021 located, control_5006 the false discovery (locate 16 -> 18/22);
+    - 8 chaos re-runs per point instead of 2 in the route's covariance:
+      pocket_wear_1003 named (top-1 15 -> 16/22, locate 18 -> 19/22);
+    - the NRMSE "located" row counts the whole-signature route's cells: the cases named
+      through it now enter the held-out figures (median 0.75 and 10/12 before, with three
+      of them left out for want of located cells at held-out points).
     The sensor cut-off profiled with the named effect (bearing_model.diagnosis.bandwidth)
     moved race_defect_1018 and _1019 from 30 % low to 12.5 % and 11.5 % low (cut-offs of
     10.4 and 10.2 kHz fitted; the truth's is 8 kHz). The three intervals that miss:
-    race_defect_1018 and _1019 (0.82-0.95 of the truth) and gravity_1020 (1.42-2.00).
+    race_defect_1018 and _1019 (0.82-0.95 of the truth) and gravity_1020.
     Named through the whole-signature route (bearing_model.diagnosis.signature):
-    traction_change_1011, ball_diameter_variation_1012 and _1013, misalignment_1016,
-    gravity_1020. Answered "none": pocket_wear 2/2, cage_imbalance 2/2,
-    traction_change_1010, gravity_1021 (p 2.5e-4 but its held-out and leave-one-point-out
-    gains are negative). The same code without the route, same day: top-1 10/22, locate 13/22.
-    C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no case
-    meets all of C1-C4.
-    30 fresh controls (seeds 5060-5089, 2026-12-17, same code): 0 false discoveries; their
-    330 whole-signature p-values: 3.3 % below 0.05, 0.61 % below 0.01, none below the
-    route's threshold (the 60 controls above: 3.8 %, 0.76 %, 1). The table now prints these
-    counts (``ctrl_sig_p_*``).
+    pocket_wear_1003, traction_change_1011, ball_diameter_variation_1012 and _1013,
+    misalignment_1016, gravity_1020. Answered "none": cage_imbalance 2/2, pocket_wear_1002.
+    Answered "unexplained": traction_change_1010 (misalignment's signature at p 2.8e-9,
+    its held-out and leave-one-point-out gains negative), gravity_1021 (p 1.2e-8, likewise).
+    C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no
+    case meets all of C1-C4.
+    30 fresh controls (seeds 5060-5089, same code): 0 false discoveries; their 330
+    whole-signature p-values: 1.2 % below 0.05, 0.61 % below 0.01, none below the route's
+    threshold (the 60 controls above: 2.6 %, 0.76 %, 1). The table prints these counts
+    (``ctrl_sig_p_*``).
 
 C4 is the feature-space oracle with the model-form allowance and a chaos-null run (see
 bearing_model.diagnosis.benchmark); the noise-only oracle of earlier runs is recorded as

@@ -519,7 +519,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             # located and the catalogue does not explain it
             why = ("signature route: the recording departs from the nominal model along "
                    + ", ".join(f"{f.id} (p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
-                   + ", but no fit along them validates ("
+                   + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
                    + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}, leave-one-point-out gain "
                                f"{f.loo_gain:.1f}" for f in significant) + ")")
             if not held:
