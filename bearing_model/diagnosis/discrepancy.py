@@ -14,21 +14,22 @@ geometry-like), a linear and a quadratic speed term (damping-like, inertial / m 
 and a load term (stiffness-like).
 
 Sparse regression by best-subset selection with leave-one-point-out cross-validation
-(Hastie, Tibshirani & Friedman, *Elements of Statistical Learning*, 2nd ed., 3.3.1 and 7.10):
-every support of at most ``n_train - 2`` library terms, the empty one included, is fitted by
-least squares weighted by the cell's noise (1 / (sigma_meas^2 + sigma_form^2) at each point),
-and the support whose fits without each training point predict that point best is kept.
-With four training points and four terms a full fit interpolates them exactly and says
-nothing about any other point (measured on the benchmark's out-of-catalogue cases: the
+(Hastie, Tibshirani & Friedman, *Elements of Statistical Learning*, 2nd ed., 3.3.1 and
+7.10): every support of at most ``n_train - 2`` library terms, the empty one included, is
+fitted by least squares weighted by the cell's noise (1 / (sigma_meas^2 + sigma_form^2) at
+each point), and the support whose fits without each training point predict that point best
+is kept. With four training points and four terms a full fit interpolates them exactly and
+says nothing about any other point (measured on the benchmark's out-of-catalogue cases: the
 held-out NRMSE of the located cells of outside_1022 went from 0.89 to 1.74 with the
-interpolating fit, and to 1.17 with the cross-validated one); the cross-validated support keeps a term only where it
-predicts a training point it was not fitted on, and leaves the cell uncorrected (the empty
-support) where nothing does. Four points are few for cross-validation: on the benchmark's
-unexplained cases the correction still makes the held-out located cells worse; it is reported, with its cross-validation
-errors, as a description of the training residual, not as a validated model. pysindy is not used:
-it is not installed here and the library has four columns, so the L0 problem that its
-thresholded solvers approximate is solved exactly. The result is reported as a *fitted
-term*, clearly labelled as not a named physical effect.
+interpolating fit, and to 1.17 with the cross-validated one); the cross-validated support
+keeps a term only where it predicts a training point it was not fitted on, and leaves the
+cell uncorrected (the empty support) where nothing does. Four points are few for
+cross-validation: on the benchmark's unexplained cases the correction still makes the held-out
+located cells worse; it is reported, with its cross-validation errors, as a description of
+the training residual, not as a validated model. pysindy is not used: it is not installed
+here and the library has four columns, so the L0 problem that its thresholded solvers
+approximate is solved exactly. The result is reported as a *fitted term*, clearly labelled
+as not a named physical effect.
 """
 from __future__ import annotations
 
