@@ -135,8 +135,9 @@ def locate(points: list[PointData], cal: Calibration, q: float = FDR_Q, roles=("
     return Located(cells, [p.label for p in points], [p.role for p in points], logp, sgn, out, q)
 
 
-def summarize_cells(loc: Located, top: int = 10) -> list:
-    """Located cells aggregated over points: (cell, number of points, summed -log10 p)."""
+def summarize_cells(loc: Located, top: int | None = 10) -> list:
+    """Located cells aggregated over points: (cell, number of points, summed -log10 p),
+    strongest first; the ``top`` strongest (all with None)."""
     agg: dict = {}
     for d in loc.discoveries:
         k = (d["channel"], d["frame"], d["order"])

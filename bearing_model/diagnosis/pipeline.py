@@ -165,7 +165,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
 
         # the cells located by the cell route, strongest first, else the signature route's
         # (the largest shares of the significant candidates' statistic)
-        cells = ([(d["channel"], d["frame"], d["order"]) for d in summarize_cells(loc, top=12)] if loc.discoveries
+        cells = ([(d["channel"], d["frame"], d["order"]) for d in summarize_cells(loc, top=None)] if loc.discoveries
                  else [(d["channel"], d["frame"], d["order"])
                        for d in sorted(sig_located, key=lambda d: -d.get("share_of_delta", 0.0))])
         disc = fit_discrepancy(points, cal, cells)

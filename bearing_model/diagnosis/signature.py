@@ -17,17 +17,17 @@ Here the residual covariance over all scored cells of the training points is
   it), estimated from ``CHAOS_RUNS`` re-runs of the nominal model perturbed by
   ``CHAOS_PERTURBATION`` in ``traction.scale`` (:func:`ensure_chaos`), floored at the
   per-cell form floor of :func:`.compare.form_floor`. Each cell's estimate is a sample
-  variance of ``CHAOS_RUNS`` + 1 runs, chi^2 with ``CHAOS_RUNS`` degrees of freedom; the
-  GLS weights are its inverse, so a variance estimated too small gives its cell the weight
-  of many. With 2 re-runs one cell in ten (P(chi^2_2 < 0.2) = 0.095) had its variance
+  variance of ``CHAOS_RUNS`` + 1 runs, chi^2 with ``CHAOS_RUNS`` degrees of freedom; the GLS
+  weights are its inverse, so a variance estimated too small gives its cell the weight of
+  many. With 2 re-runs one cell in ten (P(chi^2_2 < 0.2) = 0.095) had its variance
   underestimated ten times or more; with 8, one in 1300. The bootstrap null uses the same
   estimates, so the test was valid either way; what the noisy weights cost was power.
   Measured on the benchmark (2 -> 8 re-runs): pocket_wear_1003 named (p 1.5e-3 -> 7.7e-4),
   gravity_1021 p 2.5e-4 -> 1.2e-8 (its fit still does not validate), the five cases this
   route named stay named; the 60 controls' 660 p-values below 0.05: 25 -> 17, below the
-  threshold: 1 -> 1 (the same control). The re-runs are of the nominal model at each
-  point, so every recording set at the same points shares them. The per-cell allowance of
-  the cell route (sigma_form, the root-sum-square of the member departures) is *not* used here: the
+  threshold: 1 -> 1 (the same control). The re-runs are of the nominal model at each point,
+  so every recording set at the same points shares them. The per-cell allowance of the cell
+  route (sigma_form, the root-sum-square of the member departures) is *not* used here: the
   members' systematic departures are the coherent columns of U, and counting them again as
   independent per-cell variance would take most of the power of the test (measured on
   ball_diameter_variation_1012 of the benchmark: the template's GLS norm was 7.2 with
@@ -69,11 +69,12 @@ fresh null draws (other seeds than the route's): with the replicates at rtol 1e-
 the 220 p-values were below 0.05, 3.6 % below 0.01, 3 below the threshold; with them at rtol
 1e-7, 6.4 %, 0.91 % and none (one draw set each). Both together (rebased rungs, null
 replicates at rtol 1e-7), measured with 2 chaos re-runs on the 11 effect cases of the
-benchmark that reach this route: the five it names stay named and no other is named. traction_change_1010 becomes the
-best candidate (p 1e-5, theta -0.39 against -0.35) but fails leave-one-point-out (-22.9: the
-two 10000 rpm points, where the nominal whirl is in another regime than the truth's, get
-worse); gravity_1021 goes from p 2.5e-4 to 1.2e-3 and pocket_wear_1003 from 1.5e-3 to
-4.5e-3. Not adopted: it names nothing more and its controls were not re-measured.
+benchmark that reach this route: the five it names stay named and no other is named.
+traction_change_1010 becomes the best candidate (p 1e-5, theta -0.39 against -0.35) but
+fails leave-one-point-out (-22.9: the two 10000 rpm points, where the nominal whirl is in
+another regime than the truth's, get worse); gravity_1021 goes from p 2.5e-4 to 1.2e-3 and
+pocket_wear_1003 from 1.5e-3 to 4.5e-3. Not adopted: it names nothing more and its controls
+were not re-measured.
 """
 from __future__ import annotations
 
@@ -436,10 +437,10 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) and the
     leave-one-training-point-out fits improve the left-out points. A candidate below the
     p threshold whose fits do not validate still locates a mismatch: with no candidate
-    passing, the verdict is then "unexplained". Returns
-    ``(verdict, located, info)``: a :class:`.catalogue.Verdict` "named" / "ambiguous" /
-    "unexplained" / "none" whose fits are this route's (``route`` "signature"), the located cells (largest
-    shares of Delta of the named or tied candidates) and a dict for the report."""
+    passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
+    :class:`.catalogue.Verdict` "named" / "ambiguous" / "unexplained" / "none" whose fits
+    are this route's (``route`` "signature"), the located cells (largest shares of Delta of
+    the named or tied candidates, or of the significant ones) and a dict for the report."""
     from .catalogue import (EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, jackknife_widen,
                             ladder_values, profile_interval)
 
