@@ -26,9 +26,15 @@ from scipy import stats
 from .compare import Calibration, PointData, measured, predict, scored_mask
 
 __all__ = ["Located", "cell_pvalues", "benjamini_hochberg", "locate", "plot_heatmap", "plot_spectra",
-           "cell_name"]
+           "cell_name", "cell_of"]
 
 FDR_Q = 0.01  #: BH level
+
+
+def cell_of(d: dict) -> tuple:
+    """The cell ``(channel, frame, order)`` of a located entry (a dict of :attr:`Located.discoveries`
+    or of a verdict's ``located`` list)."""
+    return (d["channel"], d["frame"], d["order"])
 
 
 def cell_name(cell) -> str:
@@ -93,7 +99,7 @@ class Located:
 
     def located_cells(self, roles=("train",)) -> set:
         """Set of cells discovered at any point of the given roles."""
-        return {(d["channel"], d["frame"], d["order"]) for d in self.discoveries if d["role"] in roles}
+        return {cell_of(d) for d in self.discoveries if d["role"] in roles}
 
 
 def locate(points: list[PointData], cal: Calibration, q: float = FDR_Q, roles=("train", "heldout"),
@@ -140,7 +146,7 @@ def summarize_cells(loc: Located, top: int | None = 10) -> list:
     strongest first; the ``top`` strongest (all with None)."""
     agg: dict = {}
     for d in loc.discoveries:
-        k = (d["channel"], d["frame"], d["order"])
+        k = cell_of(d)
         n, s = agg.get(k, (0, 0.0))
         agg[k] = (n + 1, s - math.log10(max(d["p"], 1e-300)))
     rows = sorted(agg.items(), key=lambda kv: -kv[1][1])
@@ -164,7 +170,7 @@ def plot_heatmap(loc: Located, path, max_cells: int = 60, title: str = "located 
     ax.set_yticklabels([cell_name(loc.cells[j]) for j in order], fontsize=6)
     ax.set_xticks(range(len(loc.labels)))
     ax.set_xticklabels([f"{l}\n({r})" for l, r in zip(loc.labels, loc.roles)], fontsize=6, rotation=45, ha="right")
-    disc = {(d["operating_point"], (d["channel"], d["frame"], d["order"])) for d in loc.discoveries}
+    disc = {(d["operating_point"], cell_of(d)) for d in loc.discoveries}
     for yi, j in enumerate(order):
         for xi, lab in enumerate(loc.labels):
             if (lab, loc.cells[j]) in disc:

@@ -32,7 +32,7 @@ import numpy as np
 
 from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
 from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
-from .locate import locate, summarize_cells
+from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
 
 __all__ = ["diagnose", "nrmse_table"]
@@ -100,8 +100,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     fits = []
     plausible = screen(train_cells) if train_cells else []
     say(f"plausible candidates: {[p[0] for p in plausible]}")
-    loc_pairs = {(d["operating_point"], (d["channel"], d["frame"], d["order"])) for d in loc.discoveries
-                 if d["role"] == "train"}
+    loc_pairs = {(d["operating_point"], cell_of(d)) for d in loc.discoveries if d["role"] == "train"}
     for eid, hits in plausible:
         compute_templates(points, eid, cache_dir=cache_dir, progress=None)
         fits.append(fit_candidate(points, cal, eid, hits, loc_pairs))
@@ -165,14 +164,13 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
 
         # the cells located by the cell route, strongest first, else the signature route's
         # (the largest shares of the significant candidates' statistic)
-        cells = ([(d["channel"], d["frame"], d["order"]) for d in summarize_cells(loc, top=None)] if loc.discoveries
-                 else [(d["channel"], d["frame"], d["order"])
-                       for d in sorted(sig_located, key=lambda d: -d.get("share_of_delta", 0.0))])
+        cells = ([cell_of(d) for d in summarize_cells(loc, top=None)] if loc.discoveries
+                 else [cell_of(d) for d in sorted(sig_located, key=lambda d: -d.get("share_of_delta", 0.0))])
         disc = fit_discrepancy(points, cal, cells)
         extra = disc.get("extra")
     # the located cells of either route (the signature route's are cells of training points;
     # the NRMSE's "located" row counts the same cells at every point)
-    all_cells = loc.located_cells(("train", "heldout")) | {(d["channel"], d["frame"], d["order"]) for d in sig_located}
+    all_cells = loc.located_cells(("train", "heldout")) | {cell_of(d) for d in sig_located}
     nr = nrmse_table(points, cal, extra, all_cells)
     after = locate(points, cal, extra=extra) if extra is not None else None
     located = [{"channel": d["channel"], "frame": d["frame"], "order": d["order"],
