@@ -61,8 +61,9 @@ Quick use::
     v["verdict"], v["effect"], v["parameter"]
 
 Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
-0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder) and
-one per refinement; when the signature route runs, three runs per point for every
+0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder), for
+every strong candidate one run per training point (at its leave-one-point-out estimate) and
+one or two per refinement; when the signature route runs, three runs per point for every
 candidate, 24 null replicates and 8 chaos re-runs of the nominal model per point. All are
 cached on disk (:mod:`.simcache`), so a second recording set at the same points costs
 little; ``workers`` computes them on several processes (the CLI uses one per core).

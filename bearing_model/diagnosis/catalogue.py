@@ -39,10 +39,13 @@ without the effect may have absorbed part of it), the other nuisances from
 :func:`compare.calibrate`; a 90 % profile interval (Delta chi^2 = 2.71 x overdispersion),
 widened to at least +/- 1.645 jackknife standard errors of the leave-one-point-out
 estimates. For candidates that pass, a rung is added at the fitted theta (an engine run per
-point) and theta refitted (:func:`refine_candidate`).
+point) and theta refitted; when the fit sits on a rung already (the interpolation's kink
+holds it there), rungs are added half-way to that rung's neighbours instead
+(:func:`refine_candidate`).
 Selection: BIC = chi^2 + k ln n (Schwarz 1978), Delta BIC >= 6 "strong" (Kass & Raftery
 1995; Mangan et al. 2017), plus leave-one-operating-point-out validation (the fit on the
-other training points must improve the left-out one).
+other training points must improve the left-out one, scored there by an engine run at the
+left-out estimate, not by the interpolated template).
 """
 from __future__ import annotations
 
@@ -431,13 +434,21 @@ class Fit:
                    if self.form_log_sd is not None else {})}
 
 
-def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None) -> Fit:
+def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None,
+                  cache_dir=None, exact_loo: bool = False) -> Fit:
     """Fit theta of one candidate on the training points; BIC, LOO and held-out scores.
 
     The chi^2 differences are divided by the overdispersion phi = max(1, median(z^2) / 0.455) (the
     cells' model-form errors are correlated, so n cells hold less than n independent pieces
     of evidence; quasi-likelihood, McCullagh & Nelder 1989, Sec. 9.2). ``located`` is a set
-    of (point label, cell) on which the located-chi^2 fraction explained is computed."""
+    of (point label, cell) on which the located-chi^2 fraction explained is computed.
+
+    With ``exact_loo`` the left-out point of a candidate that meets the other pass rules
+    (Delta BIC, located fraction) is scored at its leave-one-point-out estimate by an engine
+    run there (:func:`_chi2_point_run`), not by the template interpolated between rungs: the
+    validation then tests the model's prediction, not the ladder's (a response that turns
+    sharply between two rungs, e.g. a guide gap that closes, makes the interpolation wrong
+    by far more than the effect)."""
     train = [p for p in points if p.role == "train"]
     n = sum(int(scored_mask(p).sum()) for p in train)
     grid, c = _profile(points, cal, eid)
@@ -452,6 +463,7 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
         l0 = _chi2(points, cal, None, 0.0, cells=located)
         l1 = _chi2(points, cal, eid, th, cells=located)
         lg = 1.0 - l1 / l0 if l0 > 0 else 0.0
+    exact = exact_loo and dbic >= STRONG_BIC and lg >= LOCATED_GAIN_MIN
     # leave one training point out
     loo = 0.0
     th_loo = []
@@ -461,23 +473,57 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
             g2, c2 = _profile(rest, cal, eid)
             t2 = float(g2[int(np.argmin(c2))])
             th_loo.append(t2)
-            loo += _chi2_point(p_out, cal, None, 0.0) - _chi2_point(p_out, cal, eid, t2)
+            c_out = _chi2_point_run(p_out, cal, eid, t2, cache_dir) if exact else _chi2_point(p_out, cal, eid, t2)
+            loo += _chi2_point(p_out, cal, None, 0.0) - c_out
         interval = jackknife_widen(interval, th, th_loo, effect(eid).bounds)
     held = [p for p in points if p.role == "heldout"]
     hg = sum(_chi2_point(p, cal, None, 0.0) - _chi2_point(p, cal, eid, th) for p in held)
     return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)
 
 
+#: a rung within this relative distance of theta stands for an engine run at theta
+EXACT_RUNG_TOL = 0.01
+
+
+def _chi2_point_run(p: PointData, cal: Calibration, eid: str, theta: float, cache_dir) -> float:
+    """chi^2 of point ``p`` with candidate ``eid`` at ``theta`` from an engine run at theta
+    (cached; not stored as a rung), or from a rung within ``EXACT_RUNG_TOL`` of it; the
+    interpolated template when the engine cannot run there."""
+    if theta == 0.0 or any(abs(theta - r[0]) <= EXACT_RUNG_TOL * abs(r[0]) for r in p.templates[eid]):
+        return _chi2_point(p, cal, eid, theta)
+    t = _template_run(p, eid, theta, cache_dir)
+    if t is None:
+        return _chi2_point(p, cal, eid, theta)
+    z = cell_z(p, predict(p, cal, t))
+    return float(np.sum(z[scored_mask(p)] ** 2))
+
+
 def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", located: set | None = None,
-                     cache_dir=None, iterations: int = 2) -> "Fit":
-    """Secant refinement of a linearised template: rerun the engine at the fitted theta (one
-    run per point), refit; at most ``iterations`` times, while theta moves by > 10 %."""
+                     cache_dir=None, iterations: int = 2, exact_loo: bool = False) -> "Fit":
+    """Refinement of a linearised template, at most ``iterations`` times and until theta moves
+    by less than 10 %: rerun the engine at the fitted theta (one run per point; a secant
+    step) and refit. When a rung already lies within 10 % of theta, the template's kinks sit
+    at the minimum (a response that bends between rungs pins the fit to one): rungs are
+    added half-way to its neighbours on the ladder instead (0 below the first), two runs per
+    point, and theta refitted."""
     for _ in range(iterations):
-        rungs = [r[0] for r in points[0].templates[fit.id]]
-        if fit.theta == 0.0 or any(abs(fit.theta - r) <= 0.1 * abs(r) for r in rungs):
+        if fit.theta == 0.0:
             break
-        compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=fit.theta)
-        fit = fit_candidate(points, cal, fit.id, fit.signature_hits, located)
+        before = fit.theta
+        rungs = sorted({r[0] for r in points[0].templates[fit.id]}, key=abs)
+        near = [r for r in rungs if abs(fit.theta - r) <= 0.1 * abs(r)]
+        if not near:
+            compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=fit.theta)
+        else:
+            k = rungs.index(min(near, key=lambda r: abs(fit.theta - r)))
+            lower = rungs[k - 1] if k > 0 else 0.0
+            mids = [0.5 * (lower + rungs[k])] + ([0.5 * (rungs[k] + rungs[k + 1])] if k + 1 < len(rungs) else [])
+            for m in mids:
+                compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=m)
+        fit = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir,
+                            exact_loo=exact_loo)
+        if abs(fit.theta - before) <= 0.1 * abs(before):
+            break
     return fit
 
 

@@ -103,13 +103,13 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     loc_pairs = {(d["operating_point"], cell_of(d)) for d in loc.discoveries if d["role"] == "train"}
     for eid, hits in plausible:
         compute_templates(points, eid, cache_dir=cache_dir, progress=None)
-        fits.append(fit_candidate(points, cal, eid, hits, loc_pairs))
+        fits.append(fit_candidate(points, cal, eid, hits, loc_pairs, cache_dir=cache_dir, exact_loo=True))
         f = fits[-1]
         say(f"  {eid}: theta {f.theta:.3g} {effect(eid).unit}, Delta BIC {f.delta_bic:.1f}, LOO gain "
             f"{f.loo_gain:.1f}, located explained {100 * f.located_gain:.0f} % (phi {f.overdispersion:.2f})")
     for i, f in enumerate(sorted(fits, key=lambda f: f.delta_bic, reverse=True)[:3]):
         if f.passes:
-            g = refine_candidate(points, cal, f, loc_pairs, cache_dir=cache_dir)
+            g = refine_candidate(points, cal, f, loc_pairs, cache_dir=cache_dir, exact_loo=True)
             fits[fits.index(f)] = g
             say(f"  refined {g.id}: theta {g.theta:.3g} {effect(g.id).unit}, Delta BIC {g.delta_bic:.1f}, "
                 f"90 % interval [{g.interval[0]:.3g}, {g.interval[1]:.3g}]")
