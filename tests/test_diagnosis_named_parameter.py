@@ -22,47 +22,25 @@ from bearing_model.diagnosis import catalogue, compare, formerror
 from bearing_model.diagnosis.bandwidth import profile_cutoff
 from bearing_model.diagnosis.formerror import member_shifts, widen_for_form
 from bearing_model.parameters import BearingSpec
-from bearing_model.diagnosis.recording import read_recording_set, write_run
-from bearing_model.diagnosis.simcache import sensor_chain
+from bearing_model.diagnosis.recording import read_recording_set
 
-FS = 50000.0
-CARRIERS = ((1500.0, 0.1), (3000.0, 0.1), (5000.0, 0.12), (7000.0, 0.15), (9000.0, 0.2))  #: (Hz, m/s^2 per um)
-NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05, "friction_torque": 2e-4,
-         "outer_ring_accel_y": 0.3, "outer_ring_accel_z": 0.3, "temperature": 0.05}
-OPS = ((10000, 1000), (15000, 1000), (15000, 1200), (20000, 1000), (20000, 1200))
-WINDOW = 0.04  #: record length [s] (the diagnosis analyses min(record, 0.08 s))
+from tests.support.synthetic_bearing import CARRIERS, fake_engine, write_recording
+
 TRUE_DEPTH = 2e-6
 RADIAL0 = BearingSpec().geometry.radial_clearance
 
 
-def _fake_channels(spec, op, window, startup=0.0, settings=None, cache_dir=None):
-    """Synthetic engine run: a steady cage whirl, and an acceleration linear in the defect depth."""
-    t = np.arange(int(round(window * FS))) / FS
-    ws = op.shaft_speed
-    wc = 0.4 * ws * (1.0 + 0.01 * (op.axial_load - 1000.0) / 200.0)
-    th_c = wc * t
-    depth_um = spec.imperfections.outer_defect_depth / 1e-6
-    depth_um *= (spec.geometry.radial_clearance / RADIAL0) ** 2
-    mod = 1.0 + 0.5 * np.cos(spec.geometry.n_balls * th_c)
-    acc = depth_um * mod * sum(a * np.sin(2 * math.pi * f * t + 0.7 * k) for k, (f, a) in enumerate(CARRIERS))
-    full = np.ones(t.size)
-    return {"t": t, "cage_y": 1e-5 * np.cos(th_c), "cage_z": 1e-5 * np.sin(th_c), "cage_speed": wc * full,
-            "shaft_speed": ws * full, "friction_torque": 0.01 * full, "outer_ring_accel_y": acc,
-            "outer_ring_accel_z": 0.3 * acc, "temperature": 98.15 * full, "_status": "ok"}
+def _depth_um(spec, op):
+    """The acceleration's amplitude: linear in the defect depth, x (radial clearance / default)^2."""
+    return spec.imperfections.outer_defect_depth / 1e-6 * (spec.geometry.radial_clearance / RADIAL0) ** 2
+
+
+_fake_channels = fake_engine(_depth_um)
 
 
 def _recording(folder, cutoff_hz):
-    from bearing_model.parameters import BearingSpec, OperatingPoint
-
-    rng = np.random.default_rng(7)
     spec = BearingSpec().replace(**{"imperfections.outer_defect_depth": TRUE_DEPTH})
-    for i, (rpm, fa) in enumerate(OPS):
-        cond = {"shaft_speed_rpm": rpm, "axial_load_N": fa, "radial_load_N": 800, "ambient_temperature_K": 98.15}
-        op = OperatingPoint(shaft_speed=rpm * 2 * math.pi / 60.0, axial_load=fa, radial_load=800.0)
-        ch = _fake_channels(spec, op, WINDOW)
-        names = [n for n in ch if n not in ("t", "_status")]
-        out = sensor_chain(ch["t"], ch, names, FS, cutoff_hz, {}, {}, 0.0, 0.0, NOISE, rng)
-        write_run(folder, f"run{i}", ch["t"], out, cond, {n: {"noise_rms": NOISE[n]} for n in names})
+    write_recording(folder, _fake_channels, spec, cutoff_hz, np.random.default_rng(7))
 
 
 def _fit(tmp_path, monkeypatch, cutoff_hz):
@@ -156,7 +134,7 @@ def _fake_with_a_form_dependent_cage_term(spec, op, window, startup=0.0, setting
     disagree on that cell by twice its nominal change."""
     ch = _fake_channels(spec, op, window)
     wc = float(np.mean(ch["cage_speed"]))
-    depth_um = spec.imperfections.outer_defect_depth / 1e-6 * (spec.geometry.radial_clearance / RADIAL0) ** 2
+    depth_um = _depth_um(spec, op)
     s = 1.0 + 20.0 * (spec.cage.pocket_clearance / POCKET0 - 1.0)
     ch["cage_y"] = ch["cage_y"] + 2e-6 * depth_um * s * np.cos(2.0 * wc * ch["t"])
     return ch
