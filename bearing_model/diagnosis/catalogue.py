@@ -258,6 +258,22 @@ def ladder_values(e: Effect) -> list:
     return sorted({min(max(f * e.ref, lo), hi) for f in LADDER} - {0.0}, key=abs)
 
 
+def ladder_jobs(points: list[PointData], eids) -> list:
+    """Engine runs (spec, op, window) of the template ladders of candidates ``eids`` that the
+    points do not hold yet, for :func:`.simcache.prefetch` (rungs outside the engine's range
+    are left out, as :func:`compute_templates` skips them)."""
+    jobs = []
+    for eid in eids:
+        e = effect(eid)
+        for p in points:
+            for th in ([] if eid in p.templates else ladder_values(e)):
+                try:
+                    jobs.append((e.spec_at(p.spec, th), p.op, p.window))
+                except ValueError:
+                    pass
+    return jobs
+
+
 def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None,
                       theta_ref: float | None = None) -> None:
     """Template ladder per point: engine runs at LADDER x the catalogue's reference value

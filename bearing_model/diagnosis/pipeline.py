@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import compute_templates, effect, extra_for, fit_candidate, refine_candidate, screen, select
+from .catalogue import (compute_templates, effect, extra_for, fit_candidate, ladder_jobs, refine_candidate, screen,
+                        select)
 from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
@@ -101,6 +102,14 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     plausible = screen(train_cells) if train_cells else []
     say(f"plausible candidates: {[p[0] for p in plausible]}")
     loc_pairs = {(d["operating_point"], cell_of(d)) for d in loc.discoveries if d["role"] == "train"}
+    if workers and workers > 1 and plausible:
+        # the plausible candidates' template ladders on several processes (compute_templates
+        # below then reads them from the cache)
+        from .simcache import prefetch
+
+        jobs = ladder_jobs(points, [eid for eid, _ in plausible])
+        say(f"candidate template ladders on {workers} processes")
+        prefetch(jobs, cache_dir, workers)
     for eid, hits in plausible:
         compute_templates(points, eid, cache_dir=cache_dir, progress=None)
         fits.append(fit_candidate(points, cal, eid, hits, loc_pairs, cache_dir=cache_dir, exact_loo=True))

@@ -442,22 +442,15 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
     the named or tied candidates, or of the significant ones) and a dict for the report."""
     from .catalogue import (EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, jackknife_widen,
-                            ladder_values, profile_interval)
+                            ladder_jobs, profile_interval)
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
     if workers and workers > 1:
         from .simcache import prefetch
 
-        jobs = []
+        jobs = ladder_jobs(points, eids)
         for p in points:
-            for eid in eids:
-                e = effect(eid)
-                for th in ([] if eid in p.templates else ladder_values(e)):
-                    try:
-                        jobs.append((e.spec_at(p.spec, th), p.op, p.window))
-                    except ValueError:  # outside the engine's range: compute_templates skips the rung
-                        pass
             jobs += [(_null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0])), p.op, p.window)
                      for k in range(NULL_REPLICATES)]
             jobs += [(s, p.op, p.window) for s in chaos_specs(p)]
