@@ -10,7 +10,7 @@ import pytest
 from bearing_model.diagnosis import recording as R
 from bearing_model.diagnosis.catalogue import CATALOGUE, EFFECT_IDS, screen
 from bearing_model.diagnosis.discrepancy import best_subset_loo
-from bearing_model.diagnosis.features import extract_features
+from bearing_model.diagnosis.features import extract_features, synchronous_orbit
 from bearing_model.diagnosis.locate import benjamini_hochberg
 from bearing_model.parameters import BearingSpec
 
@@ -174,6 +174,35 @@ def test_features_orders_and_runout():
                              np.full_like(t, 1500.0))
         assert abs(g.value[("cage_orbit", "cage", 1)]) == pytest.approx(0.5e-6, rel=0.02)
         assert abs(g.value[("cage_orbit", "cage", "fwd1")]) < 0.02e-6
+
+
+def test_synchronous_orbit_recovers_the_whirl_from_noise_ten_times_its_size():
+    """A whirl of known orders (+1: 30 um, -2: 10 um, +3: 5 um) under probe noise of 300 um
+    per sample: the orbit rebuilt from the orbit cells follows the noise-free orbit to within
+    3x the averaging's prediction, sigma sqrt(2 sum w^2) / sum w per order (Hann window, 6
+    orders), while the samples scatter by 300 um."""
+    fs, wc, sd = 50000.0, 600.0, 300e-6
+    t = np.arange(40000) / fs
+    th = wc * t
+    r0 = lambda a: 30e-6 * np.exp(1j * a) + 10e-6 * np.exp(-2j * a) + 5e-6 * np.exp(3j * a)  # noqa: E731
+    rng = np.random.default_rng(5)
+    y = r0(th).real + rng.normal(0.0, sd, t.size)
+    z = r0(th).imag + rng.normal(0.0, sd, t.size)
+    f = extract_features(t, {"cage_y": y, "cage_z": z}, np.full_like(t, wc), np.full_like(t, 1500.0))
+    cells = list(f.value)
+    orbit = synchronous_orbit(cells, [f.value[c] for c in cells], n=720)
+    ref = r0(np.linspace(0.0, 2 * math.pi, 720))
+    w = np.hanning(t.size)
+    predicted = sd * math.sqrt(2.0 * np.sum(w * w)) / np.sum(w) * math.sqrt(6.0)
+    err = np.sqrt(np.mean(np.abs(orbit - (ref - np.mean(r0(th)))) ** 2))
+    assert err < 3.0 * predicted
+    assert predicted < 0.25 * 30e-6  # the whirl stands well above the averaged noise
+    # noise-free: exact up to the window's leakage
+    g = extract_features(t, {"cage_y": r0(th).real, "cage_z": r0(th).imag}, np.full_like(t, wc),
+                         np.full_like(t, 1500.0), noise=False)
+    exact = synchronous_orbit(list(g.value), list(g.value.values()), n=720)
+    assert np.max(np.abs(exact - (ref - np.mean(r0(th))))) < 0.01 * 30e-6
+    assert synchronous_orbit([("cage_y", "cage", 1)], [1.0]).size == 0
 
 
 def test_features_without_noise_levels_have_the_same_values():

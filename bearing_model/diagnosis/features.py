@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["CAGE_ORDERS", "SHAFT_ORDERS", "BANDS", "ORBIT_ORDERS", "FeatureSet", "extract_features",
-           "SCALAR_CHANNELS", "channel_unit", "band_limits"]
+           "SCALAR_CHANNELS", "channel_unit", "band_limits", "synchronous_orbit"]
 
 #: cage orders scored on scalar channels (1..2Z+2 for Z = 10)
 CAGE_ORDERS = tuple(range(1, 23))
@@ -194,6 +194,21 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
         if noise:
             fsz.sigma[cell] = math.sqrt(2.0) * fsz.sigma[("cage_orbit", "cage", 1)]
     return fsz
+
+
+def synchronous_orbit(cells, values, n: int = 361) -> np.ndarray:
+    """The cage-synchronous average of the orbit from its order cells: r(theta) = sum over
+    the ``("cage_orbit", "cage", k)`` cells of c_k exp(i k theta), theta on ``n`` points of one
+    cage revolution, y + i z [m] about the record's mean (the inverse of the orbit cells of
+    :func:`extract_features`; McFadden 1987). Noise that is not locked to the cage averages
+    out: per order to sigma sqrt(sum w^2) / sum w of a Hann window's n samples. Empty when
+    there are no orbit cells."""
+    ks = [(c[2], v) for c, v in zip(cells, values)
+          if c[0] == "cage_orbit" and c[1] == "cage" and isinstance(c[2], (int, np.integer))]
+    if not ks:
+        return np.zeros(0, complex)
+    th = np.linspace(0.0, 2.0 * math.pi, n)
+    return np.sum([complex(v) * np.exp(1j * int(k) * th) for k, v in ks], axis=0)
 
 
 def _analytic(x: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import effect
+from .features import ORBIT_ORDERS, synchronous_orbit
 from .locate import plot_heatmap, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
 
@@ -52,20 +53,38 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     if "cage_y" in run.channels and "cage_z" in run.channels:
         off_y = res["calibration"]["offsets_m"].get("cage_y", 0.0)
         off_z = res["calibration"]["offsets_m"].get("cage_z", 0.0)
-        ax.plot((run.channels["cage_y"][sel] - off_y) * 1e6, (run.channels["cage_z"][sel] - off_z) * 1e6, ",",
-                color="0.4", label="measured (offsets removed)")
+        my, mz = run.channels["cage_y"][sel] - off_y, run.channels["cage_z"][sel] - off_z
+        ax.plot(my * 1e6, mz * 1e6, ",", color="0.4", label="measured (offsets removed)")
+        # the measured orbit's cage-synchronous average: the probe noise averages out of it
+        avg = synchronous_orbit(p.cells, p.meas) + complex(np.mean(my), np.mean(mz))
+        if avg.size:
+            ax.plot(avg.real * 1e6, avg.imag * 1e6, "-", color="k", lw=1.2,
+                    label=f"measured, cage-synchronous average (orders +/-1..{max(abs(k) for k in ORBIT_ORDERS)})")
     ax.plot(nom["cage_y"] * 1e6, nom["cage_z"] * 1e6, "-", color="tab:red", lw=0.6, label="nominal")
     if fitted is not None:
         ax.plot(fitted["cage_y"] * 1e6, fitted["cage_z"] * 1e6, "-", color="tab:blue", lw=0.6, label="fitted")
     ax.set_xlabel("cage_y [um]")
     ax.set_ylabel("cage_z [um]")
+    title = f"cage orbit at {p.label} ({p.role})"
+    # when the probe noise spreads the samples far beyond the orbits, frame the orbits
+    curves = [np.asarray(ln.get_xdata()) + 1j * np.asarray(ln.get_ydata()) for ln in ax.get_lines()
+              if ln.get_linestyle() == "-"]
+    if curves and "cage_y" in run.channels and "cage_z" in run.channels:
+        pts = np.concatenate(curves)
+        centre = complex(np.median(pts.real), np.median(pts.imag))
+        lim = 1.3 * float(np.max(np.abs(pts - centre)))
+        if lim > 0 and np.percentile(np.abs((my + 1j * mz) * 1e6 - centre), 90) > 2.0 * lim:
+            ax.set_xlim(centre.real - lim, centre.real + lim)
+            ax.set_ylim(centre.imag - lim, centre.imag + lim)
+            title += "\nmost samples (probe noise) lie outside this frame"
     ax.set_aspect("equal", "datalim")
     ax.legend(fontsize=7)
-    ax.set_title(f"cage orbit at {p.label} ({p.role})", fontsize=9)
+    ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "orbit.png", dpi=110)
     plt.close(fig)
-    figs.append(("orbit.png", f"Cage orbit at {p.label} ({p.role}): measured, nominal, fitted."))
+    figs.append(("orbit.png", f"Cage orbit at {p.label} ({p.role}): measured (samples, and their cage-synchronous "
+                 "average, from which the probe noise averages out), nominal, fitted."))
     # time series
     chans = [c for c in ("cage_y", "cage_speed", "friction_torque", "outer_ring_accel_y") if c in run.channels]
     fig, axes = plt.subplots(len(chans), 1, figsize=(8, 1.8 * len(chans) + 0.5), sharex=True, squeeze=False)
