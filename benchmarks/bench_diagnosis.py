@@ -9,31 +9,44 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, 84 cases in
-693 s on the study runner, two local workers, the engine runs cached; 1917 s on 2026-12-16
-with the templates, chaos re-runs and null replicates computed in the run and the slower
-cell extraction):
+Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, on the study
+runner with two local workers, on a new machine: 84 cases in 1416 s with the engine runs of
+33 cases cached, and in 1101 s with all of them cached, every verdict.json identical
+between the two. The previous machine ran the cached benchmark in 693 s. The 33 cases, run
+first on this machine at the previous code (all 22 effect cases and 11 controls, 37 min
+from an empty cache, 24 of them beside CI), gave the previous machine's verdicts):
 
-    locate 19/22, top-1 16/22 (one more case named wrongly: thermal_contraction_1005 as
-    land_damping), top-3 16/22, parameter within 20 % 13/16 (gas_drag_1006 at 20.0 %,
-    inside only just; outside: pocket_wear_1003 46 %, gas_drag_1007 36 %, gravity_1020
-    68 %), interval coverage 13/16, false discoveries 1/60 controls (control_5006:
-    "unexplained", its cage-imbalance signature at p 4.2e-4 against 9.1e-4),
-    out-of-catalogue answered "unexplained" 2/2; held-out NRMSE gain in the located cells
-    median 0.56 (>= 30 % in 10/16), no held-out channel worse by > 5 % in 15/16.
-    New that day:
+    locate 19/22, top-1 17/22 (none named wrongly), top-3 17/22, parameter within 20 %
+    13/17 (outside: pocket_wear_1003 46 %, gas_drag_1006 25 %, gas_drag_1007 36 %,
+    gravity_1020 68 %), interval coverage 14/17, false discoveries 1/60 controls
+    (control_5006: "unexplained", its cage-imbalance signature at p 4.2e-4 against
+    9.1e-4), out-of-catalogue answered "unexplained" 2/2; held-out NRMSE gain in the
+    located cells median 0.48 (>= 30 % in 10/17), no held-out channel worse by > 5 % in
+    16/17 (ball_diameter_variation_1012: torque -10 %).
+    New that day (bearing_model.diagnosis.catalogue: fit_candidate, refine_candidate):
+    - the leave-one-point-out score of a strong candidate comes from an engine run at the
+      left-out estimate, not from the template interpolated between rungs;
+    - a fit that sits on a rung is refined by rungs half-way to its neighbours.
+      thermal_contraction_1005 is named (was land_damping): 6.92e-5 against 8e-5 (-13 %).
+      At 8e-5 the nominal model's guide gap is 6 um of 457 um (the truth's, with its
+      clearance 8.6 % larger, about 40 um), so the 8e-5 rung at 15000 r/min carries a
+      2-8 kHz acceleration band at z = -315 that the recording does not show; the
+      interpolation through it held the fit at the 4e-5 rung and made the leave-one-
+      point-out gain -1.9e5. Estimates moved: gas_drag_1006 +20 % -> +25 % (9.6 -> 10.0,
+      the 7.5 and 15 rungs), land_damping_1009 +8 % -> +14 %, thermal_contraction_1004
+      0 % -> +1.9 %, race_defect_1018 -12.5 % -> -11.2 %, misalignment_1017 -5.5 % ->
+      -4.5 %; the other verdicts, estimates and intervals unchanged.
+    The day before (same day, at cd4dd73; 693 s with every engine run cached):
     - a whole signature below the route's threshold whose fit does not validate answers
       "unexplained" with its cells located (was "none"): traction_change_1010 and
       gravity_1021 located, control_5006 the false discovery (locate 16 -> 18/22);
     - 8 chaos re-runs per point instead of 2 in the route's covariance:
       pocket_wear_1003 named (top-1 15 -> 16/22, locate 18 -> 19/22);
-    - the NRMSE "located" row counts the whole-signature route's cells: the cases named
-      through it now enter the held-out figures (median 0.75 and 10/12 before, with three
-      of them left out for want of located cells at held-out points).
+    - the NRMSE "located" row counts the whole-signature route's cells.
     The sensor cut-off profiled with the named effect (bearing_model.diagnosis.bandwidth)
     moved race_defect_1018 and _1019 from 30 % low to 12.5 % and 11.5 % low (cut-offs of
     10.4 and 10.2 kHz fitted; the truth's is 8 kHz). The three intervals that miss:
-    race_defect_1018 and _1019 (0.82-0.95 of the truth) and gravity_1020.
+    race_defect_1018 and _1019 (0.85-0.93 and 0.83-0.95 of the truth) and gravity_1020.
     Named through the whole-signature route (bearing_model.diagnosis.signature):
     pocket_wear_1003, traction_change_1011, ball_diameter_variation_1012 and _1013,
     misalignment_1016, gravity_1020. Answered "none": cage_imbalance 2/2, pocket_wear_1002.
@@ -41,10 +54,10 @@ cell extraction):
     its held-out and leave-one-point-out gains negative), gravity_1021 (p 1.2e-8, likewise).
     C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no
     case meets all of C1-C4.
-    30 fresh controls (seeds 5060-5089, same code): 0 false discoveries; their 330
-    whole-signature p-values: 1.2 % below 0.05, 0.61 % below 0.01, none below the route's
-    threshold (the 60 controls above: 2.6 %, 0.76 %, 1). The table prints these counts
-    (``ctrl_sig_p_*``).
+    30 fresh controls (seeds 5060-5089, at the new code, 1652 s with the 24 other cases):
+    0 false discoveries; their 330 whole-signature p-values: 4 below 0.05, 2 below 0.01,
+    none below the route's threshold (the 60 controls above: 17, 5 and 1 of 660).
+    The table prints the controls' whole-signature p-value counts (``ctrl_sig_p_*``).
 
 C4 is the feature-space oracle with the model-form allowance and a chaos-null run (see
 bearing_model.diagnosis.benchmark); the noise-only oracle of earlier runs is recorded as
