@@ -308,17 +308,18 @@ def compute_templates(points: list[PointData], eid: str, cache_dir=None, progres
 def _chi2(points, cal, eid, theta, roles=("train",), cells: set | None = None) -> float:
     """Sum of cell_z^2 over the scored cells of the points with ``roles`` (candidate ``eid``
     at ``theta``; None or 0: the calibrated nominal model)."""
-    s = 0.0
-    for p in points:
-        if p.role not in roles:
-            continue
-        ex = None if (eid is None or theta == 0.0) else change(p, eid, theta)
-        z = cell_z(p, predict(p, cal, ex))
-        m = scored_mask(p)
-        if cells is not None:
-            m = m & np.array([(p.label, c) in cells for c in p.cells])
-        s += float(np.sum(z[m] ** 2))
-    return s
+    return sum((_chi2_with(p, cal, None if (eid is None or theta == 0.0) else change(p, eid, theta), cells)
+                for p in points if p.role in roles), 0.0)
+
+
+def _chi2_with(p: PointData, cal: Calibration, extra: np.ndarray | None, cells: set | None = None) -> float:
+    """Sum of cell_z^2 over the scored cells of point ``p`` (those of ``cells`` only, a set
+    of (point label, cell)) with the complex cell change ``extra`` on the calibrated nominal."""
+    z = cell_z(p, predict(p, cal, extra))
+    m = scored_mask(p)
+    if cells is not None:
+        m = m & np.array([(p.label, c) in cells for c in p.cells])
+    return float(np.sum(z[m] ** 2))
 
 
 def _overdispersion(train, cal) -> float:
@@ -508,10 +509,7 @@ def _chi2_point_run(p: PointData, cal: Calibration, eid: str, theta: float, cach
     if theta == 0.0 or any(abs(theta - r[0]) <= EXACT_RUNG_TOL * abs(r[0]) for r in p.templates[eid]):
         return _chi2_point(p, cal, eid, theta)
     t = _template_run(p, eid, theta, cache_dir)
-    if t is None:
-        return _chi2_point(p, cal, eid, theta)
-    z = cell_z(p, predict(p, cal, t))
-    return float(np.sum(z[scored_mask(p)] ** 2))
+    return _chi2_point(p, cal, eid, theta) if t is None else _chi2_with(p, cal, t)
 
 
 def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", located: set | None = None,

@@ -48,8 +48,8 @@ from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "ENSEMBLE", "PointData", "Calibration",
-           "point_label", "prepare_points", "calibrate", "predict", "cell_z", "choose_roles", "cell_values",
-           "form_floor", "residual"]
+           "point_label", "prepare_points", "calibrate", "calibrated_cells", "predict", "cell_z", "choose_roles",
+           "cell_values", "form_floor", "residual"]
 
 MAX_WINDOW = 0.08  #: longest analysed window [s]
 FORM_FLOOR = 0.05  #: relative floor of the model-form uncertainty [-]
@@ -333,11 +333,18 @@ def cell_gains(p: PointData, cal: Calibration) -> np.ndarray:
                      for cell in p.cells])
 
 
-def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> np.ndarray:
-    """Predicted measured cell values (magnitude for order cells, value for real cells)."""
+def calibrated_cells(p: PointData, cal: Calibration) -> np.ndarray:
+    """Complex cells of the nominal run moved to the calibrated traction.scale and radial
+    clearance (through the form members' sensitivities), before sensor gains and offsets."""
     c = p.nom + (cal.traction_scale - p.spec.traction.scale) * p.J_traction
     if p.J_radial is not None and cal.radial_change:
         c = c + cal.radial_change * p.J_radial
+    return c
+
+
+def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> np.ndarray:
+    """Predicted measured cell values (magnitude for order cells, value for real cells)."""
+    c = calibrated_cells(p, cal)
     if extra is not None:
         c = c + extra
     v = cell_values(c, p.is_order) * cell_gains(p, cal)

@@ -37,7 +37,7 @@ from itertools import combinations
 
 import numpy as np
 
-from .compare import Calibration, PointData, measured, predict
+from .compare import Calibration, PointData, calibrated_cells, predict, residual
 
 __all__ = ["best_subset_loo", "fit_discrepancy", "LIBRARY"]
 
@@ -100,17 +100,17 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
     cells = list(dict.fromkeys(tuple(c) for c in cells))[:max_cells]
     extra = {p.label: np.zeros(len(p.cells), complex) for p in points}
     terms = []
+    # the debiased residual of every training point's cells against the calibrated nominal
+    resid = {p.label: residual(p, predict(p, cal))[0] for p in train}
+    base = {p.label: calibrated_cells(p, cal) for p in points}
     for cell in cells:
         X, y, w = [], [], []
         for p in train:
             if cell not in p.cells:
                 continue
             i = p.index(cell)
-            m = measured(p)[i]
-            if p.is_order[i]:
-                m = np.sqrt(max(m * m - p.sig_meas[i] ** 2, 0.0))
             X.append(_row(p))
-            y.append(m - predict(p, cal)[i])
+            y.append(resid[p.label][i])
             w.append(1.0 / max(p.sig_meas[i] ** 2 + p.sig_form[i] ** 2, 1e-300))
         if len(y) < 3:
             continue
@@ -126,9 +126,7 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
                 continue
             i = p.index(cell)
             d = float(_row(p) @ xi)
-            c = p.nom[i] + (cal.traction_scale - p.spec.traction.scale) * p.J_traction[i]
-            if p.J_radial is not None:
-                c = c + cal.radial_change * p.J_radial[i]
+            c = base[p.label][i]
             if p.is_order[i]:
                 extra[p.label][i] = c * (d / abs(c)) if abs(c) > 0 else d
             else:

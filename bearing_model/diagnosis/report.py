@@ -50,30 +50,32 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     nom = p.sim_channels
     # orbit
     fig, ax = plt.subplots(figsize=(5, 5))
+    curves = []  #: the orbits drawn as lines, y + i z [um]
+    samples = None
     if "cage_y" in run.channels and "cage_z" in run.channels:
         off_y = res["calibration"]["offsets_m"].get("cage_y", 0.0)
         off_z = res["calibration"]["offsets_m"].get("cage_z", 0.0)
-        my, mz = run.channels["cage_y"][sel] - off_y, run.channels["cage_z"][sel] - off_z
-        ax.plot(my * 1e6, mz * 1e6, ",", color="0.4", label="measured (offsets removed)")
+        samples = (run.channels["cage_y"][sel] - off_y + 1j * (run.channels["cage_z"][sel] - off_z)) * 1e6
+        ax.plot(samples.real, samples.imag, ",", color="0.4", label="measured (offsets removed)")
         # the measured orbit's cage-synchronous average: the probe noise averages out of it
-        avg = synchronous_orbit(p.cells, p.meas) + complex(np.mean(my), np.mean(mz))
+        avg = synchronous_orbit(p.cells, p.meas) * 1e6 + np.mean(samples)
         if avg.size:
-            ax.plot(avg.real * 1e6, avg.imag * 1e6, "-", color="k", lw=1.2,
+            curves.append(avg)
+            ax.plot(avg.real, avg.imag, "-", color="k", lw=1.2,
                     label=f"measured, cage-synchronous average (orders +/-1..{max(abs(k) for k in ORBIT_ORDERS)})")
-    ax.plot(nom["cage_y"] * 1e6, nom["cage_z"] * 1e6, "-", color="tab:red", lw=0.6, label="nominal")
-    if fitted is not None:
-        ax.plot(fitted["cage_y"] * 1e6, fitted["cage_z"] * 1e6, "-", color="tab:blue", lw=0.6, label="fitted")
+    for run_ch, colour, name in ((nom, "tab:red", "nominal"), (fitted, "tab:blue", "fitted")):
+        if run_ch is not None:
+            curves.append((run_ch["cage_y"] + 1j * run_ch["cage_z"]) * 1e6)
+            ax.plot(curves[-1].real, curves[-1].imag, "-", color=colour, lw=0.6, label=name)
     ax.set_xlabel("cage_y [um]")
     ax.set_ylabel("cage_z [um]")
     title = f"cage orbit at {p.label} ({p.role})"
     # when the probe noise spreads the samples far beyond the orbits, frame the orbits
-    curves = [np.asarray(ln.get_xdata()) + 1j * np.asarray(ln.get_ydata()) for ln in ax.get_lines()
-              if ln.get_linestyle() == "-"]
-    if curves and "cage_y" in run.channels and "cage_z" in run.channels:
+    if samples is not None:
         pts = np.concatenate(curves)
         centre = complex(np.median(pts.real), np.median(pts.imag))
         lim = 1.3 * float(np.max(np.abs(pts - centre)))
-        if lim > 0 and np.percentile(np.abs((my + 1j * mz) * 1e6 - centre), 90) > 2.0 * lim:
+        if lim > 0 and np.percentile(np.abs(samples - centre), 90) > 2.0 * lim:
             ax.set_xlim(centre.real - lim, centre.real + lim)
             ax.set_ylim(centre.imag - lim, centre.imag + lim)
             title += "\nmost samples (probe noise) lie outside this frame"
