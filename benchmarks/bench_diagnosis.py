@@ -53,7 +53,13 @@ from an empty cache, 24 of them beside CI), gave the previous machine's verdicts
     Answered "unexplained": traction_change_1010 (misalignment's signature at p 2.8e-9,
     its held-out and leave-one-point-out gains negative), gravity_1021 (p 1.2e-8, likewise).
     C2 (effect <= 0.5 x form error) fails in every effect case at these severities, so no
-    case meets all of C1-C4.
+    case meets all of C1-C4. In the effect's strongest channel alone (cage_y or cage_z in
+    every case, the largest change over the base noise) the ratio is 0.31-6.2, median 1.9;
+    below 0.5 only for raceway_waviness (0.31, 0.49), whose accelerations carry 44-181x
+    the form error. Removing the chaos-only change from the effect (as the C4 oracle does)
+    changes these ratios by less than 5 %. C3 on the cage-synchronous part (2026-12-17, as
+    C1): 15 of the 22 effect cases (the literal RMS: 4; it measures the whirl's phase drift,
+    which no nuisance exceeds).
     30 fresh controls (seeds 5060-5089, at the new code, 1652 s with the 24 other cases):
     0 false discoveries; their 330 whole-signature p-values: 4 below 0.05, 2 below 0.01,
     none below the route's threshold (the 60 controls above: 17, 5 and 1 of 660).
@@ -67,6 +73,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -110,8 +117,14 @@ def main(argv=None) -> int:
     print(table)
     print(f"\n{len(rows)} cases in {time.time() - t0:.0f} s")
     conc = sum(1 for r in rows if r.get("C1") and r.get("C2") and r.get("C3") and r.get("C4"))
-    print(f"cases meeting C1-C4 (all four): {conc}; C1 literal (sample-by-sample) met: "
-          f"{sum(1 for r in rows if r.get('C1_raw'))}; C2 literal met: {sum(1 for r in rows if r.get('C2_raw'))}")
+    eff = [r for r in rows if r.get("C1") is not None]
+    main = sorted(r["C2_main_ratio"] for r in eff if r.get("C2_main_ratio") is not None)
+    print(f"cases meeting C1-C4 (all four): {conc} of {len(eff)} effect cases; C1 {sum(bool(r.get('C1')) for r in eff)} "
+          f"(literal, sample-by-sample: {sum(bool(r.get('C1_raw')) for r in eff)}); C2 {sum(bool(r.get('C2')) for r in eff)} "
+          f"(literal: {sum(bool(r.get('C2_raw')) for r in eff)}; in the effect's strongest channel alone <= 0.5: "
+          f"{sum(x <= 0.5 for x in main)}, ratio median {statistics.median(main) if main else float('nan'):.2f}); "
+          f"C3 {sum(bool(r.get('C3')) for r in eff)} (literal: {sum(bool(r.get('C3_raw')) for r in eff)}); "
+          f"C4 {sum(bool(r.get('C4')) for r in eff)}")
     (out / "scores.txt").write_text(table + "\n")
     (out / "scores.json").write_text(json.dumps(score_cases(rows), indent=1, default=float))
     return 0

@@ -313,6 +313,31 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     assert all(p >= sr["threshold_p"] for p in sr["p"].values())
 
 
+def test_concealment_c3_masks_in_the_strongest_channel_and_c2_main_ratio():
+    """C3 (diagnosis.md): a known nuisance larger than the effect in its strongest channel.
+    The strongest channel is the largest effect over the base noise (cage probes 0.2 um,
+    accelerometers 0.3 m/s^2); the nuisance there sums the probe offset, the y-probe runout
+    RMS (amplitude / sqrt 2) and the gain error times the channel's RMS. Hand-computed cases."""
+    from bearing_model.diagnosis.benchmark import c2_main_ratio, masked
+
+    eff = {"cage_y": 10e-6, "outer_ring_accel_y": 0.2}  # 50 x vs 0.67 x base noise: cage_y
+    rms = {"cage_y": 200e-6, "outer_ring_accel_y": 2.0}
+    no_gain = {"cage_y": 1.0, "outer_ring_accel_y": 1.0}
+    assert masked(eff, {"cage_y": 15e-6}, 0.0, no_gain, rms)  # a 15 um offset over 10 um
+    assert not masked(eff, {"cage_y": 5e-6}, 0.5e-6, no_gain, rms)  # 5 + 0.35 um < 10 um
+    assert masked(eff, {"cage_y": 5e-6}, 0.5e-6, {"cage_y": 1.03}, rms)  # + 3 % of 200 um = 6 um
+    # the literal RMS of a chaotic whirl (phase drift of a 200 um orbit) is masked by nothing
+    assert not masked({"cage_y": 150e-6, "outer_ring_accel_y": 0.2}, {"cage_y": 15e-6}, 0.8e-6, {"cage_y": 1.03}, rms)
+    # the runout is on the y probe only
+    assert not masked({"cage_z": 1e-6}, {}, 5e-6, {}, {"cage_z": 1e-4})
+    # C2 in the strongest channel: RMS over the points of effect / form error
+    sync = [{"cage_y": 3e-6, "friction_torque": 1e-3}, {"cage_y": 4e-6, "friction_torque": 1e-3}]
+    form = [{"cage_y": 6e-6, "friction_torque": 1e-4}, {"cage_y": 8e-6, "friction_torque": 1e-4}]
+    ch, ratio = c2_main_ratio(sync, form)
+    assert ch == "cage_y"  # 25 x vs 0.5 x base noise (torque 2e-3 N m)
+    assert ratio == pytest.approx(5.0 / 10.0)
+
+
 def test_benchmark_runs_on_the_study_runner(tmp_path, cache):
     """run_benchmark(workers=1): the cases are the points of a study; the row of a case equals
     the one the serial path gives, and a case that fails (an unknown effect id) is recorded

@@ -18,8 +18,13 @@ Concealment per case (diagnosis.md): C1 RMS(with - without) <= 0.3 RMS(noise) on
 channel at every training point, evaluated on the cage-synchronous part of the signal (the
 noise is raised where needed so that it holds, and recorded); the literal sample-by-sample
 version is recorded as C1_raw (it fails where the cage whirl is chaotic: a perturbation
-shifts the whirl phase); C2 likewise on the cage-synchronous part (C2_raw: literal); C2 RMS(effect) <= 0.5 RMS(nominal - truth without effect); C3 a known larger
-nuisance (runout, offset, gain error) in the effect's strongest channel; C4 an oracle
+shifts the whirl phase); C2 RMS(effect) <= 0.5 RMS(nominal - truth without effect) on every
+channel at every point, likewise on the cage-synchronous part (C2_raw: literal; the ratio in the
+effect's strongest channel, RMS over the points, is recorded as ``C2_main_ratio``); C3 a known
+larger nuisance (probe offset, runout at 1x cage, gain error) than the effect in its strongest
+channel (the largest cage-synchronous effect over the channel's base noise) at one point at
+least, likewise on the cage-synchronous part (C3_raw: the literal RMS, which in a chaotic whirl
+again measures the phase drift and exceeds every nuisance); C4 an oracle
 matched filter with the true signature would reject "no effect" at p < 1e-3
 (z_oracle > 3.09). A case failing C4 expects "no discovery".
 
@@ -67,6 +72,8 @@ SENSOR_CUTOFF_HZ = 8000.0
 TRUTH_SETTINGS = SimulationSettings(rtol=1e-7, output_interval=OUTPUT_INTERVAL)
 BASE_NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05, "friction_torque": 2e-3,
               "outer_ring_accel_y": 0.3, "outer_ring_accel_z": 0.3, "temperature": 0.05}
+#: channels of the concealment checks C1-C3
+CONCEAL_CHANNELS = ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
 GAIN_ERR = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
 #: severities per effect (theta in the catalogue's units): low / high
 SEVERITIES = {
@@ -230,18 +237,22 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
                 acc += 0.5 * (abs(fa.value[cell]) - abs(fb.value[cell])) ** 2
         return math.sqrt(acc)
 
-    c2_sync = []
+    c2_sync, sync_pt, form_pt = [], [], []
     for _, w, wo, nom, _null in runs:
         fw = extract_features(w["t"], w, w["cage_speed"], w["shaft_speed"], noise=False)
         fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"], noise=False)
         fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"], noise=False)
         feats.append((fw, fo))
+        sync_pt.append({})
+        form_pt.append({})
         for ch in BASE_NOISE:
             if (ch, "stationary", "DC") not in fw.value:
                 continue
             d = _sync_diff(fw, fo, ch)
             sync[ch] = max(sync.get(ch, 0.0), d)
             form = _sync_diff(fn, fo, ch)
+            if ch in CONCEAL_CHANNELS:
+                sync_pt[-1][ch], form_pt[-1][ch] = d, form
             c2_sync.append(d / form if form > 0 else (0.0 if d == 0 else math.inf))
     noise = dict(BASE_NOISE)
     raised = {}
@@ -256,7 +267,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
                      "cage.guide_clearance": base.cage.guide_clearance,
                      "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3},
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
-    c1, c1_raw, c2, c2_raw, c3, zor = True, True, True, True, False, 0.0
+    c1, c1_raw, c2, c2_raw, c3, c3_raw, zor = True, True, True, True, False, False, 0.0
     c2_ratio = []
     for k, (op, w, wo, nom, _null) in enumerate(runs):
         fs = 1.0 / OUTPUT_INTERVAL
@@ -266,7 +277,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
                            sens_gain, offs, run_amp, run_phase, noise, rng)
         # concealment checks
         eff_rms = {}
-        for ch in ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z"):
+        for ch in CONCEAL_CHANNELS:
             d = _rms(_lowpass(w[ch], fs, SENSOR_CUTOFF_HZ) - _lowpass(wo[ch], fs, SENSOR_CUTOFF_HZ))
             eff_rms[ch] = d
             if d > 0.3 * noise[ch] * 1.0001:
@@ -276,10 +287,9 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
             form = _rms(nom[ch] - wo[ch])
             c2_ratio.append(d / form if form > 0 else (0.0 if d == 0 else math.inf))
         if case.effect is not None:
-            main = max(eff_rms, key=lambda c: eff_rms[c] / BASE_NOISE[c])
-            mask = abs(offs.get(main, 0.0)) + (run_amp / math.sqrt(2) if main == "cage_y" else 0.0) \
-                + abs(sens_gain.get(main, 1.0) - 1.0) * _rms(wo[main])
-            c3 = c3 or mask > eff_rms[main]
+            rms_wo = {ch: _rms(wo[ch]) for ch in eff_rms}
+            c3_raw = c3_raw or masked(eff_rms, offs, run_amp, sens_gain, rms_wo)
+            c3 = c3 or masked(sync_pt[k], offs, run_amp, sens_gain, rms_wo)
             # oracle matched filter on the cells (noise-free signature, noise from the record)
             fw, fo = feats[k]
             fm = extract_features(t, out, out["cage_speed"], out["shaft_speed"])
@@ -301,6 +311,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         info = {ch: {"sensor": "benchmark", "noise_rms": noise[ch]} for ch in out}
         write_run(folder, f"run{k + 1:02d}_{int(rad_s_to_rpm(op.shaft_speed))}rpm_{int(op.axial_load)}N", t, out,
                   cond, info, notes=f"benchmark case (truth hidden in {folder.name}_truth.json)")
+    c2_main = c2_main_ratio(sync_pt, form_pt) if case.effect is not None else (None, None)
     if case.effect is not None:
         c2 = max(c2_sync) <= 0.5
         c2_raw = max(c2_ratio) <= 0.5
@@ -310,7 +321,9 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     rec["C2_raw"] = bool(c2_raw) if case.effect is not None else None
     rec["C2_max_ratio"] = float(max(c2_sync)) if c2_sync else None
     rec["C2_raw_max_ratio"] = float(max(c2_ratio)) if c2_ratio else None
+    rec["C2_main_channel"], rec["C2_main_ratio"] = c2_main
     rec["C3"] = bool(c3) if case.effect is not None else None
+    rec["C3_raw"] = bool(c3_raw) if case.effect is not None else None
     rec["z_oracle_noise_only"] = float(math.sqrt(zor))
     rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
     if case.effect is not None:
@@ -323,6 +336,33 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         rec["z_oracle"] = None
         rec["C4"] = None
     return rec
+
+
+def masked(effect_size: dict, offsets: dict, runout: float, gains: dict, rms_without: dict) -> bool:
+    """C3 at one point: does a known nuisance exceed the effect in the effect's strongest channel?
+
+    ``effect_size``: the effect's size per channel (the cage-synchronous change, or the literal
+    RMS for C3_raw) in the channel's unit; the strongest channel is the largest over its base
+    noise (``BASE_NOISE``). The nuisance there: the probe offset [m] (a DC), the y-probe runout
+    at 1x cage (amplitude ``runout`` [m], RMS runout / sqrt 2) and the gain error times the
+    channel's RMS without the effect (``rms_without``)."""
+    main = max(effect_size, key=lambda c: effect_size[c] / BASE_NOISE[c])
+    mask = abs(offsets.get(main, 0.0)) + (runout / math.sqrt(2) if main == "cage_y" else 0.0) \
+        + abs(gains.get(main, 1.0) - 1.0) * rms_without[main]
+    return bool(mask > effect_size[main])
+
+
+def c2_main_ratio(sync_pt: list, form_pt: list) -> tuple:
+    """(channel, ratio): the effect's strongest channel (summed cage-synchronous change over
+    the base noise) and its RMS-over-points ratio of the change to the model-form error
+    (nominal - truth without the effect), the C2 figure of that channel alone."""
+    chans = [ch for ch in sync_pt[0] if all(ch in d for d in sync_pt)]
+    if not chans:
+        return None, None
+    main = max(chans, key=lambda c: sum(d[c] ** 2 for d in sync_pt) / BASE_NOISE[c] ** 2)
+    num = sum(d[main] ** 2 for d in sync_pt)
+    den = sum(d[main] ** 2 for d in form_pt)
+    return main, (math.sqrt(num / den) if den > 0 else (0.0 if num == 0 else math.inf))
 
 
 def _expected(rec) -> str:
