@@ -287,9 +287,9 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
 
     case = CaseSpec("defect", 4, "race_defect", 3e-6, OPS4)
-    rec = generate_case(case, tmp_path / "rec", cache_dir=cache)
+    rec = generate_case(case, tmp_path / "rec", cache_dir=cache, workers=2)
     assert rec["C1"] and rec["C4"]
-    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache)
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, workers=2)
     assert v["verdict"] == "named" and v["effect"] == "race_defect"
     assert abs(v["parameter"]["value"] - 3e-6) / 3e-6 < 0.5
     assert v["parameter"]["unit"] == "m"
@@ -304,8 +304,8 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     from bearing_model.diagnosis import diagnose
     from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
 
-    generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache)
-    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False)
+    generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache, workers=2)
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
     assert v["verdict"] == "none" and v["effect"] is None and v["parameter"] is None
     # no cell was significant, so the whole-signature route ran and found nothing either
     sr = v["signature_route"]
@@ -444,15 +444,19 @@ def test_prefetch_computes_the_runs_a_serial_call_then_reads(tmp_path):
 
     op = OperatingPoint.from_rpm(10000, 1000, 800)
     base = BearingSpec()
+    from bearing_model.diagnosis.benchmark import TRUTH_SETTINGS
+
+    # the last job at other settings (the benchmark truth's rtol 1e-7): its own cache entry
     jobs = [(base, op, 0.01), (base.replace(**{"cage.pocket_clearance": 0.26e-3}), op, 0.01),
-            (base.replace(**{"cage.land_damping": 5.0}), op, 0.01)]
-    assert simcache.prefetch(jobs, tmp_path / "par", workers=2) == 3
-    assert len(list((tmp_path / "par").glob("*.npz"))) == 3
+            (base.replace(**{"cage.land_damping": 5.0}), op, 0.01), (base, op, 0.01, TRUTH_SETTINGS)]
+    assert simcache.prefetch(jobs, tmp_path / "par", workers=2) == 4
+    assert len(list((tmp_path / "par").glob("*.npz"))) == 4
     assert simcache.prefetch(jobs, tmp_path / "par", workers=2) == 0  # all cached now
     assert simcache.prefetch(jobs, tmp_path / "none", workers=1) == 0 and not (tmp_path / "none").exists()
-    for spec, o, w in jobs:
-        a = simcache.simulate_channels(spec, o, w, cache_dir=tmp_path / "par")
-        b = simcache.simulate_channels(spec, o, w, cache_dir=tmp_path / "serial")
+    for spec, o, w, *st in jobs:
+        st = st[0] if st else None
+        a = simcache.simulate_channels(spec, o, w, settings=st, cache_dir=tmp_path / "par")
+        b = simcache.simulate_channels(spec, o, w, settings=st, cache_dir=tmp_path / "serial")
         for ch in ("cage_y", "cage_speed", "outer_ring_accel_y"):
             np.testing.assert_allclose(a[ch], b[ch], rtol=1e-9, atol=1e-12 * float(np.max(np.abs(b[ch]))), err_msg=ch)
 

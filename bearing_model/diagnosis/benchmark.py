@@ -158,14 +158,14 @@ def _rms(x):
 NULL_PERTURBATION = 1e-6
 
 
-def _oracle_snr(folder, runs, feats, cache_dir) -> tuple[float, dict, float]:
+def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None) -> tuple[float, dict, float]:
     """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2), the per-point contributions
     and the z of the excess over chaos. ``feats``: per point the features (with, without the
     effect) of the noise-free truth runs."""
     from .compare import MASKED_CELLS, prepare_points
     from .recording import read_recording_set
 
-    points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir)
+    points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir, workers=workers)
     total, per, chaos_var = 0.0, {}, 0.0
     for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
@@ -192,8 +192,12 @@ def _oracle_snr(folder, runs, feats, cache_dir) -> tuple[float, dict, float]:
     return math.sqrt(max(total, 0.0)), per, z_excess
 
 
-def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict:
-    """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record."""
+def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers: int | None = None) -> dict:
+    """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record.
+
+    ``workers`` > 1 computes the truth, nominal and null runs, and the C4 oracle's nominal
+    form ensemble, on that many processes (:func:`.simcache.prefetch`); the record does not
+    depend on it."""
     rng = np.random.default_rng(case.seed)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -206,6 +210,17 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     run_amp = rng.uniform(0.3e-6, 0.8e-6)
     run_phase = rng.uniform(0, 2 * math.pi)
     window = MAX_WINDOW
+    null_spec = base.replace(**{"traction.scale": base.traction.scale * (1 + NULL_PERTURBATION)})
+    if workers and workers > 1:
+        from .simcache import prefetch
+
+        jobs = []
+        for (rpm, fa, fr) in case.ops:
+            op = OperatingPoint.from_rpm(rpm, fa, fr)
+            jobs += [(truth, op, window, TRUTH_SETTINGS), (BearingSpec(), op, window)]
+            if case.effect is not None:
+                jobs += [(base, op, window, TRUTH_SETTINGS), (null_spec, op, window, TRUTH_SETTINGS)]
+        prefetch(jobs, cache_dir, workers)
     runs = []
     for (rpm, fa, fr) in case.ops:
         op = OperatingPoint.from_rpm(rpm, fa, fr)
@@ -216,8 +231,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
         nom = simulate_channels(BearingSpec(), op, window, STARTUP, None, cache_dir)
         null = wo
         if case.effect is not None:
-            null = simulate_channels(base.replace(**{"traction.scale": base.traction.scale * (1 + NULL_PERTURBATION)}),
-                                     op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
+            null = simulate_channels(null_spec, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
         for which, r in (("truth", w), ("truth without the effect", wo), ("nominal", nom), ("null", null)):
             if r["_status"] != "ok" or r["t"].size != nom["t"].size:
                 raise CaseFailed(f"{case.name}: the {which} run at {rpm} rpm / {fa} N stopped: {r['_status']}")
@@ -327,7 +341,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None) -> dict
     rec["z_oracle_noise_only"] = float(math.sqrt(zor))
     rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
     if case.effect is not None:
-        snr, per, z_excess = _oracle_snr(folder, runs, feats, cache_dir)
+        snr, per, z_excess = _oracle_snr(folder, runs, feats, cache_dir, workers)
         rec["z_oracle"] = snr
         rec["z_oracle_per_point"] = per
         rec["z_excess_over_chaos"] = z_excess

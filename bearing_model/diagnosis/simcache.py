@@ -146,17 +146,20 @@ def _prefetch_one(job):
 
 
 def prefetch(jobs, cache_dir=None, workers: int | None = None) -> int:
-    """Compute the engine runs ``jobs`` (tuples (spec, op, window)) that are not cached yet on
-    ``workers`` processes, so that the caller's own ``simulate_channels`` calls then read them.
+    """Compute the engine runs ``jobs`` (tuples (spec, op, window), or (spec, op, window,
+    settings) for other than the default settings) that are not cached yet on ``workers``
+    processes, so that the caller's own ``simulate_channels`` calls then read them.
 
     Serial callers (``workers`` None or 1, e.g. a benchmark case already running in a study
     worker) skip this. Returns the number of runs computed here."""
     if not workers or workers <= 1:
         return 0
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    settings = SimulationSettings(output_interval=OUTPUT_INTERVAL)
+    default = SimulationSettings(output_interval=OUTPUT_INTERVAL)
     todo, seen = [], set()
-    for spec, op, window in jobs:
+    for job in jobs:
+        spec, op, window = job[:3]
+        settings = job[3] if len(job) > 3 and job[3] is not None else default
         key = _key(spec, op, STARTUP, window, settings)
         if key in seen or (cache / f"{key}.npz").exists():
             continue
