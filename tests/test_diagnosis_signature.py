@@ -148,3 +148,33 @@ def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypat
     assert v.verdict == "none" and not located
     v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0})
     assert v.verdict == "named" and v.effect == "gravity" and located
+
+
+def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkeypatch):
+    """The bootstrap null is cached by what it depends on; each candidate's profile grid spans
+    its catalogue bounds, so an edit of the bounds must not reuse a null computed before it."""
+    import dataclasses
+
+    from bearing_model.diagnosis import catalogue, compare, simcache
+    from bearing_model.diagnosis.recording import read_recording_set
+    from bearing_model.diagnosis.signature import null_replicates
+    from tests.support.synthetic_bearing import fake_engine, write_recording
+
+    engine = fake_engine(lambda spec, op: spec.imperfections.outer_defect_depth / 1e-6)
+    for mod in (compare, catalogue, simcache):
+        monkeypatch.setattr(mod, "simulate_channels", engine)
+    spec = BearingSpec().replace(**{"imperfections.outer_defect_depth": 1e-6})
+    write_recording(tmp_path / "rec", engine, spec, 8000.0, np.random.default_rng(3))
+    cache = tmp_path / "cache"
+    points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=cache)
+    compare.choose_roles(points)
+    catalogue.compute_templates(points, "race_defect", cache_dir=cache)
+    a = null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
+    assert len(a["race_defect"]) == 2 and len(list(cache.glob("null-*.json"))) == 1
+    b = null_replicates(points, ["race_defect"], n=2, cache_dir=cache)  # read back
+    np.testing.assert_array_equal(a["race_defect"], b["race_defect"])
+    assert len(list(cache.glob("null-*.json"))) == 1
+    e = catalogue.effect("race_defect")
+    monkeypatch.setitem(catalogue._BY_ID, "race_defect", dataclasses.replace(e, bounds=(0.0, 0.5 * e.bounds[1])))
+    null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
+    assert len(list(cache.glob("null-*.json"))) == 2

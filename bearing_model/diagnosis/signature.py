@@ -339,6 +339,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     import json
     from pathlib import Path
 
+    from .catalogue import effect
     from .compare import calibrate
     from .simcache import STARTUP, default_cache_dir, engine_fingerprint, simulate_channels
 
@@ -347,6 +348,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
                "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 3,
+               # each candidate's profile grid spans its bounds: a catalogue edit is a new null
+               "bounds": [list(effect(e).bounds) for e in eids],
                "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
                # the templates enter every replicate's test: a change of the catalogue's runs is a new null
                "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
