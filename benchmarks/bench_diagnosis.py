@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     conc = sum(1 for r in rows if r.get("C1") and r.get("C2") and r.get("C3") and r.get("C4"))
     eff = [r for r in rows if r.get("C1") is not None]
     main = sorted(r["C2_main_ratio"] for r in eff if r.get("C2_main_ratio") is not None)
-    print(f"cases meeting C1-C4 (all four): {conc} of {len(eff)} effect cases; C1 {sum(bool(r.get('C1')) for r in eff)} "
+    print(f"cases meeting C1-C4 (all four): {conc} of {len(eff)} cases with a hidden effect (in and outside the catalogue); C1 {sum(bool(r.get('C1')) for r in eff)} "
           f"(literal, sample-by-sample: {sum(bool(r.get('C1_raw')) for r in eff)}); C2 {sum(bool(r.get('C2')) for r in eff)} "
           f"(literal: {sum(bool(r.get('C2_raw')) for r in eff)}; in the effect's strongest channel alone <= 0.5: "
           f"{sum(x <= 0.5 for x in main)}, ratio median {statistics.median(main) if main else float('nan'):.2f}); "
