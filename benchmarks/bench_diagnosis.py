@@ -59,7 +59,8 @@ from an empty cache, 24 of them beside CI), gave the previous machine's verdicts
     the form error. Removing the chaos-only change from the effect (as the C4 oracle does)
     changes these ratios by less than 5 %. C3 on the cage-synchronous part (2026-12-17, as
     C1): 15 of the 22 effect cases (the literal RMS: 4; it measures the whirl's phase drift,
-    which no nuisance exceeds).
+    which no nuisance exceeds). Re-run at 42088c0 (C3 as above, the null's cache key with
+    the candidates' bounds, so its nulls recomputed): 1118 s, the 84 verdict.json identical.
     30 fresh controls (seeds 5060-5089, at the new code, 1652 s with the 24 other cases):
     0 false discoveries; their 330 whole-signature p-values: 4 below 0.05, 2 below 0.01,
     none below the route's threshold (the 60 controls above: 17, 5 and 1 of 660).
