@@ -210,31 +210,29 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     run_amp = rng.uniform(0.3e-6, 0.8e-6)
     run_phase = rng.uniform(0, 2 * math.pi)
     window = MAX_WINDOW
-    null_spec = base.replace(**{"traction.scale": base.traction.scale * (1 + NULL_PERTURBATION)})
+    # the engine runs of every point (spec, settings): the truth, and for a hidden effect the
+    # truth without it and the null run (chaos-only change of the C4 oracle); the nominal
+    which = {"truth": (truth, TRUTH_SETTINGS), "nominal": (BearingSpec(), None)}
+    if case.effect is not None:
+        which["truth without the effect"] = (base, TRUTH_SETTINGS)
+        which["null"] = (base.replace(**{"traction.scale": base.traction.scale * (1 + NULL_PERTURBATION)}),
+                         TRUTH_SETTINGS)
+    ops = [(rpm, fa, OperatingPoint.from_rpm(rpm, fa, fr)) for rpm, fa, fr in case.ops]
     if workers and workers > 1:
         from .simcache import prefetch
 
-        jobs = []
-        for (rpm, fa, fr) in case.ops:
-            op = OperatingPoint.from_rpm(rpm, fa, fr)
-            jobs += [(truth, op, window, TRUTH_SETTINGS), (BearingSpec(), op, window)]
-            if case.effect is not None:
-                jobs += [(base, op, window, TRUTH_SETTINGS), (null_spec, op, window, TRUTH_SETTINGS)]
-        prefetch(jobs, cache_dir, workers)
+        prefetch([(spec, op, window, st) for _, _, op in ops for spec, st in which.values()], cache_dir, workers)
     runs = []
-    for (rpm, fa, fr) in case.ops:
-        op = OperatingPoint.from_rpm(rpm, fa, fr)
+    for rpm, fa, op in ops:
         if progress:
             progress(f"{case.name}: truth at {rpm} rpm / {fa} N")
-        w = simulate_channels(truth, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
-        wo = w if case.effect is None else simulate_channels(base, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
-        nom = simulate_channels(BearingSpec(), op, window, STARTUP, None, cache_dir)
-        null = wo
-        if case.effect is not None:
-            null = simulate_channels(null_spec, op, window, STARTUP, TRUTH_SETTINGS, cache_dir)
-        for which, r in (("truth", w), ("truth without the effect", wo), ("nominal", nom), ("null", null)):
-            if r["_status"] != "ok" or r["t"].size != nom["t"].size:
-                raise CaseFailed(f"{case.name}: the {which} run at {rpm} rpm / {fa} N stopped: {r['_status']}")
+        r = {name: simulate_channels(spec, op, window, STARTUP, st, cache_dir) for name, (spec, st) in which.items()}
+        for name, run in r.items():
+            if run["_status"] != "ok" or run["t"].size != r["nominal"]["t"].size:
+                raise CaseFailed(f"{case.name}: the {name} run at {rpm} rpm / {fa} N stopped: {run['_status']}")
+        w, nom = r["truth"], r["nominal"]
+        wo = r.get("truth without the effect", w)
+        null = r.get("null", wo)
         runs.append((op, w, wo, nom, null))
     # the effect's contribution to the phase-locked (cage-synchronous) signal, per channel:
     # sqrt(sum_k (|c_k,with| - |c_k,without|)^2 / 2 + dDC^2). Where the cage whirl is chaotic

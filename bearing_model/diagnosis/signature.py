@@ -297,6 +297,12 @@ NULL_RUNOUT = (0.3e-6, 0.8e-6)  #: y-probe runout amplitude at 1x cage [m]
 NULL_ROLL_OFF_HZ = (5000.0, 50000.0)  #: first-order sensor cut-off, log-uniform [Hz]
 
 
+def null_spec(spec, k: int):
+    """The spec of null replicate ``k``: ``spec`` with the replicate's form-tolerance draw (the
+    same draw at every point, one bearing per replicate)."""
+    return _null_spec(spec, np.random.default_rng([NULL_SEED, k, 0]))
+
+
 def _null_spec(spec, rng):
     c, tr = NULL_CLEARANCE, NULL_TRACTION
     return spec.replace(**{
@@ -374,8 +380,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
             if progress:
                 progress(f"  null replicate {k + 1}/{n} at {p.label}")
             # the same tolerance draw at every point (one bearing), applied to each point's spec
-            spec = _null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0]))
-            ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
+            ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, cache_dir=cache_dir)
             if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
                 ok = False
                 break
@@ -454,8 +459,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
 
         jobs = ladder_jobs(points, eids)
         for p in points:
-            jobs += [(_null_spec(p.spec, np.random.default_rng([NULL_SEED, k, 0])), p.op, p.window)
-                     for k in range(NULL_REPLICATES)]
+            jobs += [(null_spec(p.spec, k), p.op, p.window) for k in range(NULL_REPLICATES)]
             jobs += [(s, p.op, p.window) for s in chaos_specs(p)]
         say(f"signature route: candidate templates and null replicates on {workers} processes")
         prefetch(jobs, cache_dir, workers)
