@@ -12,6 +12,7 @@ other members leave it.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -202,3 +203,77 @@ def test_cutoff_is_profiled_only_when_the_template_can_identify_it():
     same, extra = profile_cutoff([dc], Calibration(), fit)
     assert same is fit and same.sensor_cutoff_hz is None
     assert extra["pt"] == pytest.approx(np.array([0.0, 5e-4], complex))
+
+
+def _chaotic_gas_drag_points(theta_true, n_order=300, seed=3):
+    """Four synthetic training points of a gas-drag-like effect and the exact template runs.
+
+    The effect lowers the mean cage speed and raises the mean torque linearly in theta (the
+    two DC cells of gas drag's signature), known exactly. The other cells are whirl orders
+    that the effect does not change: every run of them, the recording's, the nominal's and
+    each template rung's, is an independent realisation (complex noise of the same size),
+    as in a chaotic cage whirl. Returns (points, template_run(p, theta))."""
+    from bearing_model.diagnosis.compare import PointData
+    from bearing_model.parameters import OperatingPoint
+
+    rng = np.random.default_rng(seed)
+    cells = [("cage_speed", "stationary", "DC"), ("friction_torque", "stationary", "DC")] + \
+        [("cage_y", "cage", k) for k in range(1, n_order + 1)]
+    n = len(cells)
+    is_order = np.array([c[1] == "cage" for c in cells])
+    amp = 1e-6 * (1.0 + rng.random(n_order))          # whirl-order amplitudes [m]
+    chaos = 0.3e-6                                    # size of a realisation's departure [m]
+    slope = np.array([-0.02, 2e-5])                   # d(cage speed, torque)/d theta [rad/s, N m]
+    dc_sigma = np.array([0.05, 5e-6])                 # their noise levels
+    points, realise = [], {}
+    for k in range(4):
+        lab = f"pt{k}"
+        real = lambda: amp * np.exp(2j * np.pi * rng.random(n_order)) + chaos * (  # noqa: E731
+            rng.standard_normal(n_order) + 1j * rng.standard_normal(n_order))
+        dc0 = np.array([400.0 + 10 * k, 0.01 + 0.001 * k])
+        nom = np.concatenate([dc0, real()]).astype(complex)
+        meas = np.concatenate([dc0 + slope * theta_true, real()]).astype(complex)
+        sig = np.concatenate([dc_sigma, np.full(n_order, 0.05e-6)])
+        p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000 + 2000 * k, 1000, 800),
+                      label=lab, window=0.08, cells=cells, is_order=is_order, meas=meas, sig_meas=sig, nom=nom,
+                      J_traction=np.zeros(n, complex), sig_form=np.concatenate([[0.0, 0.0], np.full(n_order, chaos)]))
+        realise[lab] = (real, nom)
+        points.append(p)
+
+    def template_run(p, eid, theta, cache_dir=None, cutoff_hz=None):
+        real, nom = realise[p.label]
+        return np.concatenate([slope * theta, real() - nom[2:]]).astype(complex)  # c(theta) - c_nom
+
+    for p in points:
+        p.templates["gas_drag"] = [(th, template_run(p, "gas_drag", th)) for th in (5.0, 10.0, 20.0)]
+        p.template_ref["gas_drag"] = 20.0
+    return points, template_run
+
+
+def test_named_parameter_is_estimated_on_the_signature_cells(monkeypatch):
+    """refit_on_signature: a gas-drag-like effect (two DC cells per point, linear in theta)
+    among 300 whirl orders per point that each run realises anew. The fit over every cell
+    is pulled away by the rungs' realisations; the fit on the signature cells recovers
+    theta (noise-free DC cells: exactly, through the linear ladder and one secant rung at
+    the estimate) and keeps the selection's scores."""
+    from bearing_model.diagnosis.compare import Calibration
+
+    theta_true = 7.5
+    points, template_run = _chaotic_gas_drag_points(theta_true)
+    monkeypatch.setattr(catalogue, "_template_run", template_run)
+    cal = Calibration()
+    sig = catalogue.signature_cells(points, "gas_drag")
+    assert sig == {(p.label, c) for p in points for c in p.cells[:2]}
+    every = catalogue.fit_candidate(points, cal, "gas_drag")
+    assert abs(every.theta / theta_true - 1.0) > 0.15  # the old estimate: the whirl's realisations decide it
+    fit = catalogue.refit_on_signature(points, cal, every)
+    assert fit.theta == pytest.approx(theta_true, rel=0.02)
+    assert fit.interval[0] < theta_true < fit.interval[1]
+    assert fit.estimate_cells == 8 and fit.to_dict()["estimated_on_signature_cells"] == 8
+    assert (fit.delta_bic, fit.loo_gain, fit.heldout_gain) == (every.delta_bic, every.loo_gain, every.heldout_gain)
+    assert any(abs(r[0] - fit.theta) <= 0.1 * fit.theta for r in points[0].templates["gas_drag"])  # the secant rung
+    # an effect whose signature is every cell is left as it was
+    for p in points:
+        p.templates["thermal_contraction"] = p.templates["gas_drag"]
+    th = dataclasses.replace(every, id="thermal_contraction")
+    assert catalogue.refit_on_signature(points, cal, th) is th

@@ -16,7 +16,7 @@ module              responsibility
 ``locate``          p-value per cell, Benjamini-Hochberg FDR, heat map, before/after spectra
 ``catalogue``       the 11 candidate effects mapped onto the engine; screening, template-
                     ladder fit (traction re-profiled), BIC + leave-one-point-out selection;
-                    verdict
+                    verdict; the named parameter re-estimated on its signature cells
 ``signature``       whole-signature route when no cell is significant: every candidate's
                     template against the residuals with a correlated model-form covariance
                     (diagonal + coherent form, traction, gain, offset, roll-off directions),

@@ -115,13 +115,15 @@ def _cutoff(u: float) -> float | None:
 
 
 def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located: set | None = None,
-                   cache_dir=None, progress=None) -> tuple[Fit, dict]:
+                   cache_dir=None, progress=None, cells: set | None = None) -> tuple[Fit, dict]:
     """The named candidate ``fit`` (cell route) refitted with the sensor cut-off profiled
     (module doc). Returns the fit with ``theta``, ``interval`` and ``sensor_cutoff_hz`` set
     (the selection's scores kept) and ``extra``: label -> complex cell change of the fitted
     model (effect and roll-off) against the nominal cells ``p.nom``. When the effect's
     template cannot identify the cut-off (:func:`attenuable_chi2` below
-    ``MIN_ATTENUABLE_CHI2``) ``fit`` is returned as it is (``sensor_cutoff_hz`` None)."""
+    ``MIN_ATTENUABLE_CHI2``) ``fit`` is returned as it is (``sensor_cutoff_hz`` None).
+    ``cells``: the profiles' chi^2 over those (point label, cell) only (the named effect's
+    signature cells, :func:`.catalogue.refit_on_signature`)."""
     eid = fit.id
     s = attenuable_chi2(points, eid, fit.theta)
     if s < MIN_ATTENUABLE_CHI2:
@@ -134,7 +136,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     def evaluate(u):
         if u not in profiles:
             fp = filtered_points(points, eid, _cutoff(u), cache_dir)
-            g, c = _profile(fp, cal, eid)
+            g, c = _profile(fp, cal, eid, cells=cells)
             profiles[u] = (g, c)
         return float(np.min(profiles[u][1]))
 
@@ -161,13 +163,13 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     if fc is None:
         return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), extra_for(points, eid, fit.theta)
     fp = filtered_points(points, eid, fc, cache_dir)
-    g = fit_candidate(fp, cal, eid, fit.signature_hits, located)
+    g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
     # one secant step at the new theta (as refine_candidate): a rung there, if none is near
     if g.theta != 0.0 and not any(abs(g.theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[eid]):
         compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta)
         fp = filtered_points(points, eid, fc, cache_dir)
-        g = fit_candidate(fp, cal, eid, fit.signature_hits, located)
-        profiles[u_best] = _profile(fp, cal, eid)
+        g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
+        profiles[u_best] = _profile(fp, cal, eid, cells=cells)
     # theta's interval carries the cut-off's uncertainty: the profile of min over fc
     grid = np.unique(np.concatenate([pr[0] for pr in profiles.values()]))
     env = np.min([np.interp(grid, *pr) for pr in profiles.values()], axis=0)

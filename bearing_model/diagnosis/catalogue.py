@@ -61,7 +61,7 @@ from .compare import Calibration, PointData, cell_values, cell_z, magnitude_chan
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["Effect", "CATALOGUE", "EFFECT_IDS", "screen", "compute_templates", "fit_candidate", "select",
-           "Verdict", "STRONG_BIC"]
+           "signature_cells", "refit_on_signature", "Verdict", "STRONG_BIC"]
 
 STRONG_BIC = 6.0
 #: above this cage-phase drift over the window [rad] a template is built in magnitudes
@@ -328,8 +328,8 @@ def _overdispersion(train, cal) -> float:
     return max(1.0, float(np.median(z2)) / 0.4549)
 
 
-def _chi2_point(p, cal, eid, theta) -> float:
-    return _chi2([p], cal, eid, theta, roles=(p.role,))
+def _chi2_point(p, cal, eid, theta, cells: set | None = None) -> float:
+    return _chi2([p], cal, eid, theta, roles=(p.role,), cells=cells)
 
 
 #: traction.scale offsets re-profiled with every candidate value (the calibration was made
@@ -339,8 +339,9 @@ def _chi2_point(p, cal, eid, theta) -> float:
 TRACTION_PROFILE = np.linspace(-0.10, 0.10, 9)
 
 
-def _chi2_profiled(points, cal, eid, theta, roles=("train",)) -> float:
-    """chi^2 at theta minimised over traction.scale near its calibrated value (prior included)."""
+def _chi2_profiled(points, cal, eid, theta, roles=("train",), cells: set | None = None) -> float:
+    """chi^2 at theta (over ``cells`` only, when given) minimised over traction.scale near its
+    calibrated value (prior included)."""
     from .compare import TRACTION_BOUNDS, TRACTION_PRIOR_SD
 
     best = math.inf
@@ -348,7 +349,7 @@ def _chi2_profiled(points, cal, eid, theta, roles=("train",)) -> float:
     for d in TRACTION_PROFILE:
         ts = min(max(cal.traction_scale + d, TRACTION_BOUNDS[0]), TRACTION_BOUNDS[1])
         c = dataclasses.replace(cal, traction_scale=float(ts))
-        best = min(best, _chi2(points, c, eid, theta, roles) + ((ts - 1.0) / TRACTION_PRIOR_SD) ** 2 - prior0)
+        best = min(best, _chi2(points, c, eid, theta, roles, cells) + ((ts - 1.0) / TRACTION_PRIOR_SD) ** 2 - prior0)
     return best
 
 
@@ -363,10 +364,10 @@ def refined_profile(grid: np.ndarray, f) -> tuple[np.ndarray, np.ndarray]:
     return grid[o], q[o]
 
 
-def _profile(points, cal, eid, roles=("train",)):
+def _profile(points, cal, eid, roles=("train",), cells: set | None = None):
     lo, hi = effect(eid).bounds
     grid = np.unique(np.concatenate([np.linspace(lo, hi, 61), [0.0]]))
-    return refined_profile(grid, lambda th: _chi2_profiled(points, cal, eid, th, roles))
+    return refined_profile(grid, lambda th: _chi2_profiled(points, cal, eid, th, roles, cells))
 
 
 def profile_interval(grid: np.ndarray, q: np.ndarray, level: float) -> tuple:
@@ -423,6 +424,8 @@ class Fit:
     #: model-form standard deviation of ln|theta| and the members' relative shifts (:mod:`.formerror`)
     form_log_sd: float | None = None
     form_shifts: dict = field(default_factory=dict)
+    #: training cells the reported theta was estimated on (:func:`refit_on_signature`); None: all
+    estimate_cells: int | None = None
 
     @property
     def passes(self) -> bool:
@@ -446,13 +449,15 @@ class Fit:
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}
                    if self.sensor_cutoff_hz is not None else {}),
+                **({"estimated_on_signature_cells": int(self.estimate_cells)}
+                   if self.estimate_cells is not None else {}),
                 **({"form_allowance": {"log_sd": float(self.form_log_sd),
                                        "member_relative_shifts": {k: float(v) for k, v in self.form_shifts.items()}}}
                    if self.form_log_sd is not None else {})}
 
 
 def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None,
-                  cache_dir=None, exact_loo: bool = False) -> Fit:
+                  cache_dir=None, exact_loo: bool = False, cells: set | None = None) -> Fit:
     """Fit theta of one candidate on the training points; BIC, LOO and held-out scores.
 
     The chi^2 differences are divided by the overdispersion phi = max(1, median(z^2) / 0.455) (the
@@ -465,13 +470,17 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
     run there (:func:`_chi2_point_run`), not by the template interpolated between rungs: the
     validation then tests the model's prediction, not the ladder's (a response that turns
     sharply between two rungs, e.g. a guide gap that closes, makes the interpolation wrong
-    by far more than the effect)."""
+    by far more than the effect).
+
+    ``cells`` (a set of (point label, cell)): every chi^2 of the fit is taken over those cells
+    only (:func:`refit_on_signature`); the overdispersion stays that of all scored cells."""
     train = [p for p in points if p.role == "train"]
-    n = sum(int(scored_mask(p).sum()) for p in train)
-    grid, c = _profile(points, cal, eid)
+    n = (sum(int(scored_mask(p).sum()) for p in train) if cells is None
+         else sum((p.label, c) in cells for p in train for c in p.cells))
+    grid, c = _profile(points, cal, eid, cells=cells)
     k = int(np.argmin(c))
     th, cmin = float(grid[k]), float(c[k])
-    null = _chi2(points, cal, None, 0.0)
+    null = _chi2(points, cal, None, 0.0, cells=cells)
     phi = _overdispersion(train, cal)
     interval = profile_interval(grid, c, cmin + 2.71 * phi)
     dbic = (null - cmin) / phi - math.log(max(n, 2))
@@ -487,14 +496,15 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
     if len(train) >= 2:
         for p_out in train:
             rest = [q for q in train if q is not p_out]
-            g2, c2 = _profile(rest, cal, eid)
+            g2, c2 = _profile(rest, cal, eid, cells=cells)
             t2 = float(g2[int(np.argmin(c2))])
             th_loo.append(t2)
-            c_out = _chi2_point_run(p_out, cal, eid, t2, cache_dir) if exact else _chi2_point(p_out, cal, eid, t2)
-            loo += _chi2_point(p_out, cal, None, 0.0) - c_out
+            c_out = (_chi2_point_run(p_out, cal, eid, t2, cache_dir, cells) if exact
+                     else _chi2_point(p_out, cal, eid, t2, cells))
+            loo += _chi2_point(p_out, cal, None, 0.0, cells) - c_out
         interval = jackknife_widen(interval, th, th_loo, effect(eid).bounds)
     held = [p for p in points if p.role == "heldout"]
-    hg = sum(_chi2_point(p, cal, None, 0.0) - _chi2_point(p, cal, eid, th) for p in held)
+    hg = sum(_chi2_point(p, cal, None, 0.0, cells) - _chi2_point(p, cal, eid, th, cells) for p in held)
     return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)
 
 
@@ -502,14 +512,16 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
 EXACT_RUNG_TOL = 0.01
 
 
-def _chi2_point_run(p: PointData, cal: Calibration, eid: str, theta: float, cache_dir) -> float:
-    """chi^2 of point ``p`` with candidate ``eid`` at ``theta`` from an engine run at theta
-    (cached; not stored as a rung), or from a rung within ``EXACT_RUNG_TOL`` of it; the
-    interpolated template when the engine cannot run there."""
+def _chi2_point_run(p: PointData, cal: Calibration, eid: str, theta: float, cache_dir,
+                    cells: set | None = None) -> float:
+    """chi^2 of point ``p`` (over ``cells`` only, when given) with candidate ``eid`` at
+    ``theta`` from an engine run at theta (cached; not stored as a rung), or from a rung
+    within ``EXACT_RUNG_TOL`` of it; the interpolated template when the engine cannot run
+    there."""
     if theta == 0.0 or any(abs(theta - r[0]) <= EXACT_RUNG_TOL * abs(r[0]) for r in p.templates[eid]):
-        return _chi2_point(p, cal, eid, theta)
+        return _chi2_point(p, cal, eid, theta, cells)
     t = _template_run(p, eid, theta, cache_dir)
-    return _chi2_point(p, cal, eid, theta) if t is None else _chi2_with(p, cal, t)
+    return _chi2_point(p, cal, eid, theta, cells) if t is None else _chi2_with(p, cal, t, cells)
 
 
 def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", located: set | None = None,
@@ -539,6 +551,60 @@ def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", loca
         if abs(fit.theta - before) <= 0.1 * abs(before):
             break
     return fit
+
+
+def signature_cells(points: list[PointData], eid: str) -> set:
+    """(point label, cell) of every scored cell, at every point, that lies in the predicted
+    signature of ``eid`` (the catalogue's ``signature``, as :func:`screen` uses it)."""
+    e = effect(eid)
+    return {(p.label, c) for p in points for c, m in zip(p.cells, scored_mask(p)) if m and e.signature(c)}
+
+
+#: the named parameter is re-estimated on its signature cells when they are fewer than this
+#: fraction of the scored cells (:func:`refit_on_signature`)
+SIGNATURE_REFIT_MAX_FRACTION = 0.5
+
+
+def refit_on_signature(points: list[PointData], cal: Calibration, fit: "Fit", located: set | None = None,
+                       cache_dir=None) -> "Fit":
+    """The named candidate's parameter estimated on its signature cells (:func:`signature_cells`),
+    when they are a minority of the scored cells (``SIGNATURE_REFIT_MAX_FRACTION``).
+
+    The selection's fit (:func:`fit_candidate`) profiles chi^2 over every scored cell. Outside
+    the effect's signature a rung holds no change of the effect, only another chaotic
+    realisation of the cage whirl (it decorrelates with any perturbation), and over the
+    hundreds of training cells outside the signature the realisations of two rungs differ by
+    tens of chi^2 units. Measured on gas_drag_1007 of the benchmark (truth 20, rungs 5, 7.5,
+    10, 12.7, 15, 20): chi^2 over the 744 training cells outside the signature 943 at theta 0,
+    1004 at 5, 986 at 12.7 and 1057 at 15, a step of 71 between the last two; over the 8
+    signature cells (the mean cage speed and torque of 4 points) a smooth 120 at 0 down to 2.8
+    at 19. Summed, the minimum fell at 12.7 (-36 %). So an effect confined to a few cells is
+    estimated from the whirl's realisations rather than from its own cells (in the test of
+    this function: near the 5 rung, 5.2-5.3, for a truth of 7.5 in 7 of 8 seeds).
+    diagnosis.md: concentrate the signature first. So the reported theta and its 90 %
+    interval come from the same profile (traction.scale re-profiled, the overdispersion of
+    all cells, the jackknife over training points) over the signature cells only, with one
+    secant step (a rung at that theta when none lies within 10 %). The selection's scores
+    (Delta BIC, leave-one-point-out and held-out gains) are left as they were: the
+    candidates competed on equal terms.
+
+    A signature that covers half of the cells or more concentrates nothing, and the
+    catalogue's predicate (a screening rule) may leave out cells that identify the estimate:
+    misalignment's (90 % of the cells) leaves out the accelerometers' stationary bands, which
+    identify the sensor cut-off profiled with it (:mod:`.bandwidth`); re-estimated on its
+    predicate, misalignment_1017 went from -5 % to -24 %. Such a fit (and thermal
+    contraction's, whose signature is every cell) is returned as it is."""
+    cells = signature_cells(points, fit.id)
+    n_all = sum(int(scored_mask(p).sum()) for p in points)
+    if not cells or len(cells) >= SIGNATURE_REFIT_MAX_FRACTION * n_all:
+        return fit
+    g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
+    if g.theta != 0.0 and not any(abs(g.theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[fit.id]):
+        compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=g.theta)
+        g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
+    train = {p.label for p in points if p.role == "train"}
+    n_train = sum(lab in train for lab, _ in cells)
+    return dataclasses.replace(fit, theta=g.theta, interval=g.interval, estimate_cells=n_train)
 
 
 def extra_for(points: list[PointData], eid: str, theta: float) -> dict:

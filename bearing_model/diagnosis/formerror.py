@@ -115,17 +115,18 @@ def form_member_points(points: list[PointData], eid: str, theta: float, cutoff_h
 
 def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: float,
                   cutoff_hz: float | None = None, cache_dir=None, workers: int | None = None,
-                  members: dict | None = None) -> dict:
+                  members: dict | None = None, cells: set | None = None) -> dict:
     """Relative shift theta_m / theta_0 - 1 of the refitted estimate for every member of
     ``FORM_MEMBERS`` (module doc); a member whose runs stop, or a theta_0 of 0, gives none.
-    ``members``: :func:`form_member_points` at ``theta``, when already computed."""
+    ``members``: :func:`form_member_points` at ``theta``, when already computed; ``cells``:
+    the refits' chi^2 over those (point label, cell) only, as the estimate's own."""
     if theta == 0.0:
         return {}
     if members is None:
         members = form_member_points(points, eid, theta, cutoff_hz, cache_dir, workers)
     est = {}
     for name, mp in members.items():
-        g, q = _profile(mp, cal, eid)
+        g, q = _profile(mp, cal, eid, cells=cells)
         est[name] = float(g[int(np.argmin(q))])
     t0 = est.pop("nominal", 0.0)
     if t0 == 0.0:

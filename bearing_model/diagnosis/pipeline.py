@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import (compute_templates, effect, extra_for, fit_candidate, ladder_jobs, refine_candidate, screen,
-                        select)
+from .catalogue import (compute_templates, effect, extra_for, fit_candidate, ladder_jobs, refine_candidate,
+                        refit_on_signature, screen, select, signature_cells)
 from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
 from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
@@ -138,11 +138,19 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     extra, after_info = None, None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
+        est_cells = None
         if best.route == "cells":
-            # the sensor cut-off is profiled with the named effect's parameter (:mod:`.bandwidth`)
+            # the named parameter estimated on its signature cells (:func:`.catalogue.refit_on_signature`),
+            # the sensor cut-off profiled with it (:mod:`.bandwidth`)
             from .bandwidth import profile_cutoff
 
-            named, extra = profile_cutoff(points, cal, best, loc_pairs, cache_dir=cache_dir, progress=say)
+            sig = refit_on_signature(points, cal, best, loc_pairs, cache_dir=cache_dir)
+            if sig.estimate_cells is not None:
+                est_cells = signature_cells(points, best.id)
+                say(f"  {best.id} estimated on its {sig.estimate_cells} signature cells of the training points: "
+                    f"theta {sig.theta:.3g} (all cells: {best.theta:.3g}) {effect(best.id).unit}")
+            named, extra = profile_cutoff(points, cal, sig, loc_pairs, cache_dir=cache_dir, progress=say,
+                                          cells=est_cells)
             v = dataclasses.replace(v, fits=[named if f is best else f for f in v.fits])
         else:
             extra = extra_for(points, best.id, best.theta)
@@ -154,7 +162,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         members = {} if named.theta == 0.0 else form_member_points(
             points, named.id, named.theta, named.sensor_cutoff_hz if named.sensor_cutoff_hz
             and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
-        shifts = member_shifts(points, cal, named.id, named.theta, members=members)
+        shifts = member_shifts(points, cal, named.id, named.theta, members=members, cells=est_cells)
         robust = after_change(points, named.id, members)
         if robust is not None:
             extra, after_info = robust

@@ -140,6 +140,11 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               f"[{_fmt(pr['interval'][0])}, {_fmt(pr['interval'][1])}] {pr['unit']}", ""]
         named = next((f for f in res["candidates"] if f["id"] == res["effect"]), {})
         fa, ro = named.get("form_allowance"), named.get("sensor_roll_off")
+        if named.get("estimated_on_signature_cells"):
+            L += [f"The value and its interval are estimated on the effect's signature cells only "
+                  f"({named['estimated_on_signature_cells']} cells of the training points; outside them a template "
+                  "holds only another realisation of the cage whirl, bearing_model.diagnosis.catalogue."
+                  "refit_on_signature); the candidates were selected on every cell.", ""]
         if fa:
             L += ["The interval includes the model-form allowance of the parameter (refitted with each "
                   f"form-ensemble member's template): sd of ln|value| {fa['log_sd']:.3f}; relative shifts "
