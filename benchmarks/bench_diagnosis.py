@@ -9,7 +9,22 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, on the study
+Last full run (2026-12-18, ``--controls 60 --control-seed 5000 --workers 2``, on a new
+machine): the previous code from an empty cache in 1484 s (its 84 verdict.json and its table
+those of 2026-12-17 below), then with the named parameter of the cell route estimated on its
+signature cells (bearing_model.diagnosis.catalogue.refit_on_signature) in 614 s, cached.
+76 verdict.json identical; the 8 cell-route named cases whose signature is under half of the
+cells moved their estimate and interval only (truth; before -> after): gas_drag_1006 8; 10.0
+[4.7, 20.2] -> 10.2 [6.5, 15.6]; gas_drag_1007 20; 12.7 [4.3, 25.4] -> 19.7 [15.3, 25.1];
+land_damping_1008 3; 3.4 -> 3.4; land_damping_1009 10; 11.4 [4.9, 17.9] -> 11.1 [7.4, 14.2];
+race_defect_1018 2e-6; 1.77 -> 1.75e-6; race_defect_1019 5e-6; 4.42 -> 4.45e-6;
+raceway_waviness_1014 3e-7; 3.35 [2.85, 3.94] -> 3.15 [2.94, 3.38]e-7; raceway_waviness_1015
+8e-7; 7.6 [6.3, 9.1] -> 7.85 [7.36, 8.4]e-7. Parameter within 20 % 13/17 -> 14/17 (outside:
+pocket_wear_1003 46 %, gas_drag_1006 27 %, gravity_1020 68 %), interval coverage 14/17 (the
+same three miss), gas_drag_1007's held-out located NRMSE gain 0.64 -> 0.96; every other score
+and the confusion matrix unchanged.
+
+Full run before (2026-12-17, ``--controls 60 --control-seed 5000 --workers 2``, on the study
 runner with two local workers, on a new machine: 84 cases in 1416 s with the engine runs of
 33 cases cached, and in 1101 s with all of them cached, every verdict.json identical
 between the two. The previous machine ran the cached benchmark in 693 s. The 33 cases, run
