@@ -48,15 +48,8 @@ from numba import njit
 from . import state as S
 
 _TINY = 1e-300
-# fast-math flags without "nnan"/"ninf": the integrator must still see non-finite values, and
-# without "contract" (fused multiply-add): with it, a kernel compiled in the running process
-# and the same kernel loaded from numba's on-disk cache gave different rounding, and the
-# cage whirl, chaotic at some operating points, different realisations (measured: a gas-drag
-# run at 15000 r/min, cage_y apart by up to 85 um over 0.1 s; a diagnosis from an empty cache
-# then differed from the cached one in two of its 198 runs). Without it the two are
-# bit-identical (tests/test_reproducibility.py) and a 0.1 s run takes the same time (0.44 s
-# against 0.45 s).
-_FM = {"nsz", "arcp", "afn", "reassoc"}
+# fast-math flags without "nnan"/"ninf": the integrator must still see non-finite values.
+_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @njit(cache=True, inline="always")
