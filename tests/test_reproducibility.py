@@ -1,0 +1,56 @@
+"""An engine run gives the same numbers whether its numba kernels were compiled in the running
+process or loaded from numba's on-disk cache.
+
+Two interpreters share an empty cache directory (NUMBA_CACHE_DIR): the first compiles the
+kernels (and writes the cache), the second loads them. Both run the same 0.1 s simulation at
+an operating point where the cage whirl is chaotic, so any difference in rounding grows into
+a different trajectory; the channels must be bit-identical.
+
+Known defect, expected to fail: with fused multiply-add contraction ("contract") among the
+kernels' fast-math flags (bearing_model/kernels.py) the two differ, by up to 85 um in cage_y
+over this run, so a diagnosis from an empty engine-run cache can differ from a cached one
+(measured on the benchmark's gas_drag_1007: 2 of 198 runs, the same verdict and estimate).
+Without the flag this test passes and a run takes the same time, but the co-simulation test
+test_cage_outputs_agree_with_a_standalone_library_run then diverged (step size below h_min
+at t = 0.517 s), so the flag stays until that failure is understood.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+_RUN = """
+import sys, numpy as np
+from bearing_model.parameters import BearingSpec, OperatingPoint
+from bearing_model.simulate import SimulationSettings, simulate
+spec = BearingSpec().replace(**{"environment.drag_scale": 13.133333333333333,
+                                "environment.temperature": 98.15})
+r = simulate(spec, OperatingPoint.from_rpm(15000, 1000, 800), 0.1, mode="load",
+             settings=SimulationSettings(output_interval=2e-5))
+np.savez(sys.argv[1], t=r.t, cage_y=r.series["cage_y"], cage_z=r.series["cage_z"],
+         cage_speed=r.series["cage_speed"], status=np.array(r.status))
+"""
+
+
+def _run(tmp_path, name):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    out = tmp_path / f"{name}.npz"
+    subprocess.run([sys.executable, "-c", _RUN, str(out)], check=True, env=env, timeout=600)
+    return np.load(out)
+
+
+@pytest.mark.xfail(reason="FMA contraction in the kernels' fast-math flags: compiled and cached kernels round "
+                          "differently (module doc)", strict=False)
+def test_compiled_and_cached_kernels_give_identical_runs(tmp_path):
+    fresh = _run(tmp_path, "fresh")      # compiles every kernel, writes the cache
+    assert any((tmp_path / "numba").rglob("*.nbi"))
+    cached = _run(tmp_path, "cached")    # loads them
+    assert str(fresh["status"]) == "ok"
+    for ch in ("t", "cage_y", "cage_z", "cage_speed"):
+        assert np.array_equal(fresh[ch], cached[ch]), ch
+    # the run is one where rounding would show: the cage moves (not a resting state)
+    assert np.ptp(fresh["cage_y"]) > 1e-6
