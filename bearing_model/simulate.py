@@ -473,14 +473,21 @@ class Simulator:
         To = np.empty(n_cap)
         t0w = time.perf_counter()
         m = self.model
+        # The integrators return the last step taken; a last step clipped to land on t_end can
+        # be a few picoseconds (t_end - t after rounding), below min_step, and a call starting
+        # from it stopped at once with "step size fell below h_min" (measured: co-simulation
+        # at a 1580 N side load, the FMU's step at t = 0.1113 s; re-started at 1e-7 s the same
+        # step went through). Start no lower than min_step: the controller grows the step
+        # from there, and a call whose stored step is above it is unchanged.
+        h0 = max(self.h, s.min_step)
         if s.integrator in ("dopri", "verlet"):
             if s.integrator == "dopri":
                 t, y, h, n_out, status, steps, rej, nrhs = dopri_run(
-                    self.t, self.y, t_end, self.h, s.max_step, s.min_step, s.rtol, self._atol,
+                    self.t, self.y, t_end, h0, s.max_step, s.min_step, s.rtol, self._atol,
                     m.P, m.BP, m.GN, m.GW, m.TL, self._next_out, dt_out, Yo, Do, To, 50_000_000)
             else:
                 t, y, h, n_out, status, steps, rej, nrhs = verlet_run(
-                    self.t, self.y, t_end, self.h, s.max_step, s.min_step, s.rtol, self._atol,
+                    self.t, self.y, t_end, h0, s.max_step, s.min_step, s.rtol, self._atol,
                     m.P, m.BP, m.GN, m.GW, m.TL, self._next_out, dt_out, Yo, Do, To, 50_000_000,
                     self._partner)
             self.n_steps += steps

@@ -582,6 +582,36 @@ def test_reruns_are_bit_identical():
         assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
+@pytest.mark.parametrize("integrator", ["verlet", "dopri"])
+def test_a_clipped_last_step_does_not_stop_the_next_call(integrator):
+    """An integrator run ends on a step clipped to land on t_end, and returns it as the step
+    to start from: a few picoseconds when t_end lies just past the last step (here 5 ps, half
+    of min_step). Simulator.advance starts the next call from min_step at least; before, that
+    call stopped at once with "step size fell below h_min" (an FMU's doStep failed so)."""
+    from bearing_model.integrate import verlet_run
+
+    settings = SimulationSettings(integrator=integrator)
+    sim = Simulator(BearingSpec(), OperatingPoint(), settings=settings)
+    sim.initialize()
+    assert sim.advance(2e-4).ok
+    # the integrator itself: a run to 5 ps past the current time returns that 5 ps step
+    run_fn = verlet_run if integrator == "verlet" else dopri_run
+    m, nd = sim.model, S.n_diag(sim.z)
+    Yo, Do, To = np.empty((2, sim.y.size)), np.empty((2, nd)), np.empty(2)
+    dt = 0.5 * settings.min_step
+    args = (sim.t, sim.y.copy(), sim.t + dt, sim.h, settings.max_step, settings.min_step, settings.rtol,
+            sim._atol, m.P, m.BP, m.GN, m.GW, m.TL, sim.t + 1.0, settings.output_interval, Yo, Do, To, 1000)
+    out = run_fn(*args, sim._partner) if integrator == "verlet" else run_fn(*args)
+    t, h, status = out[0], out[2], out[4]
+    assert status == 0 and t == pytest.approx(sim.t + dt, abs=1e-18)
+    assert h == pytest.approx(dt, rel=1e-3) and h < settings.min_step
+    # the Simulator in that situation
+    sim.h = h
+    st = sim.advance(sim.t + 1e-4)
+    assert st.ok, st.message
+    assert sim.h >= settings.min_step
+
+
 # ------------------------------------------------------------------------------------------
 # 9. divergence detection
 # ------------------------------------------------------------------------------------------
