@@ -10,9 +10,11 @@ Known defect, expected to fail: with fused multiply-add contraction ("contract")
 kernels' fast-math flags (bearing_model/kernels.py) the two differ, by up to 85 um in cage_y
 over this run, so a diagnosis from an empty engine-run cache can differ from a cached one
 (measured on the benchmark's gas_drag_1007: 2 of 198 runs, the same verdict and estimate).
-Without the flag this test passes and a run takes the same time, but the co-simulation test
-test_cage_outputs_agree_with_a_standalone_library_run then diverged (step size below h_min
-at t = 0.517 s), so the flag stays until that failure is understood.
+Without the flag this test passes and a run takes the same time. The flag stays until its
+removal has a benchmark of its own, because it changes every chaotic realisation. Removing it
+first made the co-simulation test test_cage_outputs_agree_with_a_standalone_library_run
+stop (step size below h_min at t = 0.517 s). That failure was a separate bug, a clipped last
+step stored as the next start, which Simulator.advance now guards against.
 """
 from __future__ import annotations
 
