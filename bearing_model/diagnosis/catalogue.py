@@ -553,6 +553,13 @@ def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", loca
     return fit
 
 
+def needs_rung(points: list[PointData], eid: str, theta: float) -> bool:
+    """Whether a secant rung at ``theta`` is due: theta is not 0 and no rung of ``eid`` lies
+    within 10 % of it (on the first point's ladder, as :func:`compute_templates` adds rungs at
+    every point alike)."""
+    return theta != 0.0 and not any(abs(theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[eid])
+
+
 def signature_cells(points: list[PointData], eid: str) -> set:
     """(point label, cell) of every scored cell, at every point, that lies in the predicted
     signature of ``eid`` (the catalogue's ``signature``, as :func:`screen` uses it)."""
@@ -599,7 +606,7 @@ def refit_on_signature(points: list[PointData], cal: Calibration, fit: "Fit", lo
     if not cells or len(cells) >= SIGNATURE_REFIT_MAX_FRACTION * n_all:
         return fit
     g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
-    if g.theta != 0.0 and not any(abs(g.theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[fit.id]):
+    if needs_rung(points, fit.id, g.theta):
         compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=g.theta)
         g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
     train = {p.label for p in points if p.role == "train"}
