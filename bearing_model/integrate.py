@@ -89,14 +89,17 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
     """Integrate from ``t0`` to ``t_end``; write outputs at ``t_next_out + k dt_out``.
 
     Returns (t, y, h, n_out, status, n_steps, n_rejected, n_rhs). ``y`` is the last accepted
-    state (the last good one when the run stops early); outputs fill ``Y_out``/``D_out``/
-    ``T_out`` from row 0 up to ``n_out``.
+    state (the last good one when the run stops early); ``h`` is the step to start the next
+    call from: the controller's proposal, not a last step shortened to land on ``t_end``
+    (which can be picoseconds); outputs fill ``Y_out``/``D_out``/``T_out`` from row 0 up to
+    ``n_out``.
     """
     n = y0.shape[0]
     nd = D_out.shape[1]
     y = y0.copy()
     t = t0
     h = min(h0, h_max)
+    h_free = h
     k1 = np.empty(n)
     k2 = np.empty(n)
     k3 = np.empty(n)
@@ -128,6 +131,8 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
             break
         last = False
         if t + h >= t_end:
+            # land on t_end; the controller's own proposal is kept for the next call
+            h_free = h
             h = t_end - t
             last = True
         for i in range(n):
@@ -185,7 +190,9 @@ def dopri_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
             fac = 0.9 * err ** (-0.17) * err_old ** 0.04 if err > 1e-10 else 5.0
             fac = min(5.0, max(0.2, fac))
             err_old = max(err, 1e-4)
-            if not last:
+            if last:
+                h = max(h, h_free)
+            else:
                 h = min(h * fac, h_max)
         else:
             rejected += 1
@@ -218,6 +225,7 @@ def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
     y = y0.copy()
     t = t0
     h = min(h0, h_max)
+    h_free = h
     f0 = np.empty(n)
     f1 = np.empty(n)
     yp = np.empty(n)
@@ -243,6 +251,8 @@ def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
             break
         last = False
         if t + h >= t_end:
+            # land on t_end; the controller's own proposal is kept for the next call
+            h_free = h
             h = t_end - t
             last = True
         hh = 0.5 * h * h
@@ -298,7 +308,9 @@ def verlet_run(t0, y0, t_end, h0, h_max, h_min, rtol, atol, P, BP, GN, GW, TL,
             fac = 0.9 * err ** (-0.35) * err_old ** 0.1 if err > 1e-10 else 2.0
             fac = min(2.0, max(0.3, fac))
             err_old = max(err, 1e-4)
-            if not last:
+            if last:
+                h = max(h, h_free)
+            else:
                 h = min(h * fac, h_max)
         else:
             rejected += 1

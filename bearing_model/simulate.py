@@ -473,12 +473,11 @@ class Simulator:
         To = np.empty(n_cap)
         t0w = time.perf_counter()
         m = self.model
-        # The integrators return the last step taken; a last step clipped to land on t_end can
-        # be a few picoseconds (t_end - t after rounding), below min_step, and a call starting
-        # from it stopped at once with "step size fell below h_min" (measured: co-simulation
-        # at a 1580 N side load, the FMU's step at t = 0.1113 s; re-started at 1e-7 s the same
-        # step went through). Start no lower than min_step: the controller grows the step
-        # from there, and a call whose stored step is above it is unchanged.
+        # A call starting from a step below min_step stops at once with "step size fell below
+        # h_min". The integrators used to return a last step clipped to land on t_end, which
+        # can be a few picoseconds (measured: co-simulation at a 1580 N side load, the FMU's
+        # step at t = 0.1113 s); they now return the controller's proposal, and this floor
+        # stays as a guard for a step restored from a state or set from outside.
         h0 = max(self.h, s.min_step)
         if s.integrator in ("dopri", "verlet"):
             if s.integrator == "dopri":

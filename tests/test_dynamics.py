@@ -584,17 +584,19 @@ def test_reruns_are_bit_identical():
 
 @pytest.mark.parametrize("integrator", ["verlet", "dopri"])
 def test_a_clipped_last_step_does_not_stop_the_next_call(integrator):
-    """An integrator run ends on a step clipped to land on t_end, and returns it as the step
-    to start from: a few picoseconds when t_end lies just past the last step (here 5 ps, half
-    of min_step). Simulator.advance starts the next call from min_step at least; before, that
-    call stopped at once with "step size fell below h_min" (an FMU's doStep failed so)."""
+    """An integrator run whose last step is clipped to land on t_end (here 5 ps past the
+    current time, half of min_step) returns the controller's proposal as the step to start
+    from, not the 5 ps step; before, the next call stopped at once with "step size fell below
+    h_min" (an FMU's doStep failed so). Simulator.advance also floors a stored step that is
+    below min_step."""
     from bearing_model.integrate import verlet_run
 
     settings = SimulationSettings(integrator=integrator)
     sim = Simulator(BearingSpec(), OperatingPoint(), settings=settings)
     sim.initialize()
     assert sim.advance(2e-4).ok
-    # the integrator itself: a run to 5 ps past the current time returns that 5 ps step
+    h_before = sim.h
+    assert h_before > settings.min_step
     run_fn = verlet_run if integrator == "verlet" else dopri_run
     m, nd = sim.model, S.n_diag(sim.z)
     Yo, Do, To = np.empty((2, sim.y.size)), np.empty((2, nd)), np.empty(2)
@@ -602,11 +604,12 @@ def test_a_clipped_last_step_does_not_stop_the_next_call(integrator):
     args = (sim.t, sim.y.copy(), sim.t + dt, sim.h, settings.max_step, settings.min_step, settings.rtol,
             sim._atol, m.P, m.BP, m.GN, m.GW, m.TL, sim.t + 1.0, settings.output_interval, Yo, Do, To, 1000)
     out = run_fn(*args, sim._partner) if integrator == "verlet" else run_fn(*args)
-    t, h, status = out[0], out[2], out[4]
-    assert status == 0 and t == pytest.approx(sim.t + dt, abs=1e-18)
-    assert h == pytest.approx(dt, rel=1e-3) and h < settings.min_step
-    # the Simulator in that situation
-    sim.h = h
+    t, h, status, steps = out[0], out[2], out[4], out[5]
+    assert status == 0 and steps == 1 and t == pytest.approx(sim.t + dt, abs=1e-18)
+    # the proposal it started with (not the 5 ps step it took)
+    assert h == h_before
+    # the Simulator from a stored step below min_step (a state set from outside)
+    sim.h = dt
     st = sim.advance(sim.t + 1e-4)
     assert st.ok, st.message
     assert sim.h >= settings.min_step
