@@ -48,8 +48,12 @@ from numba import njit
 from . import state as S
 
 _TINY = 1e-300
-# fast-math flags without "nnan"/"ninf": the integrator must still see non-finite values.
-_FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# fast-math flags without "nnan"/"ninf": the integrator must still see non-finite values; and
+# without "contract" (fused multiply-add): with it, kernels compiled in the running process and
+# loaded from numba's cache rounded differently, which a chaotic cage whirl grows to tens of um
+# (tests/test_reproducibility.py). Leaving it out costs 6 % per right-hand-side evaluation
+# (6.38 against 6.03 us, alternating runs in one process, 2026-12-19).
+_FM = {"nsz", "arcp", "afn", "reassoc"}
 
 
 @njit(cache=True, inline="always")

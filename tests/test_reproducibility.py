@@ -6,15 +6,11 @@ kernels (and writes the cache), the second loads them. Both run the same 0.1 s s
 an operating point where the cage whirl is chaotic, so any difference in rounding grows into
 a different trajectory; the channels must be bit-identical.
 
-Known defect, expected to fail: with fused multiply-add contraction ("contract") among the
-kernels' fast-math flags (bearing_model/kernels.py) the two differ, by up to 85 um in cage_y
-over this run, so a diagnosis from an empty engine-run cache can differ from a cached one
-(measured on the benchmark's gas_drag_1007: 2 of 198 runs, the same verdict and estimate).
-Without the flag this test passes and a run takes the same time. The flag stays until its
-removal has a benchmark of its own, because it changes every chaotic realisation. Removing it
-first made the co-simulation test test_cage_outputs_agree_with_a_standalone_library_run
-stop (step size below h_min at t = 0.517 s). That failure was a separate bug, a clipped last
-step stored as the next start, which Simulator.advance now guards against.
+The kernels' fast-math flags leave out fused multiply-add contraction ("contract",
+bearing_model/kernels.py): with it the two differed, by up to 85 um in cage_y over this run
+(LLVM contracted differently when compiling for the running process and for the cache), so a
+diagnosis from an empty engine-run cache could differ from a cached one. Leaving it out costs
+6 % per right-hand-side evaluation.
 """
 from __future__ import annotations
 
@@ -23,7 +19,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 _RUN = """
 import sys, numpy as np
@@ -45,8 +40,6 @@ def _run(tmp_path, name):
     return np.load(out)
 
 
-@pytest.mark.xfail(reason="FMA contraction in the kernels' fast-math flags: compiled and cached kernels round "
-                          "differently (module doc)", strict=False)
 def test_compiled_and_cached_kernels_give_identical_runs(tmp_path):
     fresh = _run(tmp_path, "fresh")      # compiles every kernel, writes the cache
     assert any((tmp_path / "numba").rglob("*.nbi"))
