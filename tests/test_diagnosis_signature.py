@@ -109,9 +109,11 @@ def test_member_departures_count_once_in_the_covariance():
     assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0
 
 
-def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict):
+def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldout_null: float = 0.0):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
-    ``deltas``, a null of mean ``null_mean`` for all, and held-out / left-out gains ``gains``."""
+    ``deltas``, a null of mean ``null_mean`` for all, held-out / left-out gains ``gains`` (one
+    value for both or a pair), and
+    the null replicates' held-out gains spread about ``heldout_null`` (sd 3)."""
     from bearing_model.diagnosis import catalogue
 
     class P:  # only what the route reads besides the replaced functions
@@ -132,7 +134,20 @@ def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict):
     monkeypatch.setattr(S, "ensure_chaos", lambda *a, **k: None)
     monkeypatch.setattr(S, "group_test", group_test)
     monkeypatch.setattr(S, "null_replicates", lambda *a, **k: null)
-    monkeypatch.setattr(S, "point_gain", lambda pts, cal, eid, th, roll_off=True: gains.get(eid, -1.0))
+    def point_gain(pts, cal, eid, th, roll_off=True):  # a pair: (held-out, left-out) gains
+        g = gains.get(eid, -1.0)
+        return g if not isinstance(g, tuple) else g[0] if pts[0].role == "heldout" else g[1]
+
+    monkeypatch.setattr(S, "point_gain", point_gain)
+
+    class HeldoutNull:
+        def __init__(self, *a, **k):
+            pass
+
+        def gains(self, eid, theta):
+            return heldout_null + 3.0 * np.random.default_rng(5).standard_normal(24)
+
+    monkeypatch.setattr(S, "HeldoutNull", HeldoutNull)
     return S.signature_route(points, Calibration())
 
 
@@ -146,8 +161,28 @@ def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypat
     assert "gravity" in v.reason and located and {d["via"] for d in located} == {"signature of gravity"}
     v, located, _ = _route_with(monkeypatch, {"gravity": 3.0}, 1.0, {"gravity": -5.0})
     assert v.verdict == "none" and not located
-    v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0})
+    v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0}, heldout_null=-20.0)
     assert v.verdict == "named" and v.effect == "gravity" and located
+
+
+def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
+    """A fit along a template changes the held-out points' chi^2 without any effect (the rungs
+    carry a chaotic realisation; a template that is not there costs its norm), so the held-out
+    gain is compared with the same gain on the null replicates: a gain below zero that no
+    null replicate reaches validates; a gain above zero that the null reaches as often does
+    not."""
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (-5.0, 4.0)}, heldout_null=-50.0)
+    assert v.verdict == "named" and v.effect == "gravity"
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.heldout_gain < 0 and f.heldout_p == pytest.approx(1 / 25) and f.passes
+    assert "null p 0.04 < 0.1" in v.reason
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 4.0)}, heldout_null=20.0)
+    assert v.verdict == "unexplained"
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.heldout_gain > 0 and f.heldout_p == 1.0 and not f.passes
+    # the p-value: (1 + #{G_k >= G}) / (1 + n)
+    assert S.heldout_pvalue(0.0, np.array([-1.0, -2.0, 1.0, 3.0])) == pytest.approx(3 / 5)
+    assert S.heldout_pvalue(0.0, np.array([])) is None
 
 
 def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkeypatch):

@@ -46,8 +46,9 @@ correction of the located cells is then fitted and reported as a fitted term.
 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
-the catalogue), its fitted value improves the held-out points and its leave-one-point-out
-fits improve the left-out points. ``named``: the smallest p leads the next passing one by a
+the catalogue), its fitted value improves the held-out points more than it improves the
+null replicates' held-out points (bootstrap p < 0.1) and its leave-one-point-out fits
+improve the left-out points. ``named``: the smallest p leads the next passing one by a
 decade; ``ambiguous`` otherwise; ``unexplained`` when none passes but some candidate's
 p-value is below the threshold (a mismatch is located along its template, and the fit along
 it does not carry to the points it was not fitted on); ``none`` otherwise. The located

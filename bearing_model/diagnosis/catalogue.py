@@ -426,12 +426,17 @@ class Fit:
     form_shifts: dict = field(default_factory=dict)
     #: training cells the reported theta was estimated on (:func:`refit_on_signature`); None: all
     estimate_cells: int | None = None
+    #: signature route: bootstrap p-value of the held-out gain against the null replicates'
+    #: (:func:`.signature.heldout_pvalue`) and its level; None: not tested
+    heldout_p: float | None = None
+    heldout_threshold: float | None = None
 
     @property
     def passes(self) -> bool:
         if self.route == "signature":
             return (self.signature_p is not None and self.signature_p < self.signature_threshold
-                    and self.heldout_gain > 0.0 and self.loo_gain > 0.0)
+                    and self.heldout_p is not None and self.heldout_p < self.heldout_threshold
+                    and self.loo_gain > 0.0)
         return self.delta_bic >= STRONG_BIC and self.loo_gain > 0.0 and self.located_gain >= LOCATED_GAIN_MIN
 
     def to_dict(self) -> dict:
@@ -444,7 +449,9 @@ class Fit:
                                       "interval": [float(self.interval[0]), float(self.interval[1])],
                                       "unit": e.unit},
                 "passes": bool(self.passes), "route": self.route,
-                **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold)}
+                **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold),
+                    "heldout_null_p": None if self.heldout_p is None else float(self.heldout_p),
+                    "heldout_threshold_p": self.heldout_threshold}
                    if self.route == "signature" else {}),
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}

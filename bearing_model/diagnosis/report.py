@@ -17,6 +17,7 @@ from .catalogue import effect
 from .features import ORBIT_ORDERS, synchronous_orbit
 from .locate import plot_heatmap, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
+from .signature import HELDOUT_ALPHA
 
 __all__ = ["write_report"]
 
@@ -190,14 +191,19 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               f"(threshold p < {sr['threshold_p']:.2g}, Bonferroni over the catalogue). The p-values are the tail "
               "of a scaled chi^2 fitted to the replicates by moments: below about 1e-4 they are an "
               "extrapolation, good for ranking, not as probabilities.", "",
-              "| id | GLS Delta | null mean | null sd | p | held-out gain | LOO gain | passes |",
-              "|---|---|---|---|---|---|---|---|"]
+              "The held-out gain of a candidate below the threshold is compared with the same gain on the "
+              f"null replicates' held-out points (its bootstrap p must be below {HELDOUT_ALPHA:g}): a fit "
+              "changes the chi^2 of points it was not fitted on even without an effect.", "",
+              "| id | GLS Delta | null mean | null sd | p | held-out gain | its null p | LOO gain | passes |",
+              "|---|---|---|---|---|---|---|---|---|"]
         for f in res["candidates"]:
             if f.get("route") != "signature":
                 continue
             nl = sr["null"][f["id"]]
             L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {nl['mean']:.1f} | {nl['sd']:.1f} | "
-                     f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | {f['loo_chi2_gain']:.1f} | "
+                     f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | "
+                     f"{'-' if f.get('heldout_null_p') is None else format(f['heldout_null_p'], '.2g')} | "
+                     f"{f['loo_chi2_gain']:.1f} | "
                      f"{f['passes']} |")
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "

@@ -276,6 +276,12 @@ def point_gain(points: list[PointData], cal: Calibration, eid: str, theta: float
     return G.q(r) - G.q(r - _template(points, cal, eid, theta, _bases(points, cal)))
 
 
+def _phi(points: list[PointData], cal: Calibration, roll_off: bool = True) -> float:
+    """Overdispersion max(1, Q(r) / N) of the residuals of ``points`` (as :func:`group_test`)."""
+    r, v, U = covariance_factors(points, cal, roll_off)
+    return max(1.0, _Gls(v, U).q(r) / r.size)
+
+
 # --- parametric-bootstrap null ----------------------------------------------------------------
 #
 # The group statistic is far from chi^2_1 on recordings without an effect: the model-form
@@ -333,6 +339,29 @@ def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
                                meas_features=measf)
 
 
+def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: bool = True, progress=None):
+    """Null replicate ``k`` of every point: the nominal model with the replicate's form-tolerance
+    draw (one bearing, the same draw at every point), its sensor nuisances and white noise of
+    each recording's stated noise_rms, as :class:`PointData` copies of ``points``; None when
+    an engine run stops. Seeded by ``k``: the engine runs are cached."""
+    from .simcache import STARTUP, simulate_channels
+
+    rng = np.random.default_rng([NULL_SEED, k, 1])
+    nuis = {"gain": {ch: 1.0 + NULL_GAIN_SD * rng.standard_normal() for ch in GAIN_CHANNELS},
+            "offset": {ch: NULL_OFFSET_SD * rng.standard_normal() for ch in ("cage_y", "cage_z")},
+            "runout": rng.uniform(*NULL_RUNOUT), "runout_phase": rng.uniform(0.0, 2 * math.pi),
+            "fc": float(np.exp(rng.uniform(*np.log(NULL_ROLL_OFF_HZ)))) if roll_off else 1e12}
+    reps = []
+    for p in points:
+        if progress:
+            progress(f"  null replicate {k + 1} at {p.label}")
+        ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, cache_dir=cache_dir)
+        if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
+            return None
+        reps.append(_replicate_point(p, ch, nuis, np.random.default_rng([NULL_SEED, k, 2 + len(reps)])))
+    return reps
+
+
 def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cache_dir=None, progress=None,
                     roll_off: bool = True) -> dict:
     """Delta of every candidate in ``eids`` on ``n`` null replicates: {eid: array of n}.
@@ -347,7 +376,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
 
     from .catalogue import effect
     from .compare import calibrate
-    from .simcache import STARTUP, default_cache_dir, engine_fingerprint, simulate_channels
+    from .simcache import default_cache_dir, engine_fingerprint
 
     # the null depends only on the points (spec, operating point, window, stated noise, role,
     # cells) and on this module's tolerances: cached beside the engine runs
@@ -370,22 +399,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
         return {e: np.array(v) for e, v in json.loads(f.read_text()).items()}
     out = {e: [] for e in eids}
     for k in range(n):
-        rng = np.random.default_rng([NULL_SEED, k, 1])
-        nuis = {"gain": {ch: 1.0 + NULL_GAIN_SD * rng.standard_normal() for ch in GAIN_CHANNELS},
-                "offset": {ch: NULL_OFFSET_SD * rng.standard_normal() for ch in ("cage_y", "cage_z")},
-                "runout": rng.uniform(*NULL_RUNOUT), "runout_phase": rng.uniform(0.0, 2 * math.pi),
-                "fc": float(np.exp(rng.uniform(*np.log(NULL_ROLL_OFF_HZ)))) if roll_off else 1e12}
-        reps, ok = [], True
-        for p in points:
-            if progress:
-                progress(f"  null replicate {k + 1}/{n} at {p.label}")
-            # the same tolerance draw at every point (one bearing), applied to each point's spec
-            ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, cache_dir=cache_dir)
-            if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
-                ok = False
-                break
-            reps.append(_replicate_point(p, ch, nuis, np.random.default_rng([NULL_SEED, k, 2 + len(reps)])))
-        if not ok:
+        reps = replicate_set(points, k, cache_dir, roll_off, progress)
+        if reps is None:
             continue
         cal = calibrate(reps)
         for g in group_test(reps, cal, eids, roll_off):
@@ -428,6 +443,64 @@ def signature_pvalues(tests: list, nulls: dict) -> dict:
     return out
 
 
+# --- held-out validation against the null -----------------------------------------------------
+#
+# A fit along a template lowers Q(r - T) on points it was not fitted on even without any
+# effect, or raises it, by an amount that depends on the candidate and on theta: the rungs
+# carry the nominal run's chaotic realisation with the other sign (the module doc), and
+# subtracting a template that is not there costs its own norm. Measured on 9 of the
+# benchmark's recordings, on the held-out points of the 24 null replicates at each
+# candidate's fitted theta (before dividing by phi): means of -221 to +18, sd 1.7 to 87.
+# "Held-out gain > 0" therefore passed or failed a fit by where zero fell in that spread:
+# misalignment_1016, estimated at 3.98e-4 against a truth of 4e-4, failed at a gain of -7.1
+# where the null's at that theta has a mean of -103 (sd 60, 1 replicate of 24 above -7.1).
+# The held-out test compares the gain with the same gain on the null
+# replicates' held-out points (their own calibration and overdispersion), the recordings
+# of "model + noise + form error" that calibrate the route's p-value.
+
+HELDOUT_ALPHA = 0.1  #: level of the held-out test of a significant candidate (one-sided)
+
+
+class HeldoutNull:
+    """Held-out gains of a fit on the null replicates: the replicates of :func:`replicate_set`
+    at every point of ``points``, each calibrated on its training points like the recording;
+    built on first use, shared by the candidates of one recording."""
+
+    def __init__(self, points: list[PointData], n: int = NULL_REPLICATES, cache_dir=None, roll_off: bool = True):
+        self.points, self.n, self.cache_dir, self.roll_off = points, n, cache_dir, roll_off
+        self._sets = None
+
+    def _replicates(self) -> list:
+        from .compare import calibrate
+
+        if self._sets is None:
+            self._sets = []
+            for k in range(self.n):
+                reps = replicate_set(self.points, k, self.cache_dir, self.roll_off)
+                if reps is None:
+                    continue
+                cal = calibrate(reps)
+                train = [q for q in reps if q.role == "train"]
+                held = [q for q in reps if q.role == "heldout"]
+                if held and train:
+                    self._sets.append((held, cal, _phi(train, cal, self.roll_off)))
+        return self._sets
+
+    def gains(self, eid: str, theta: float) -> np.ndarray:
+        """Held-out gain Q(r) - Q(r - T(theta)) over phi on each replicate."""
+        return np.array([point_gain(held, cal, eid, theta, self.roll_off) / phi
+                         for held, cal, phi in self._replicates()])
+
+
+def heldout_pvalue(observed: float, null_gains: np.ndarray) -> float | None:
+    """One-sided bootstrap p-value of a held-out gain: (1 + #{G_k >= G}) / (1 + n) over the
+    null replicates' gains G_k (Davison & Hinkley 1997, Sec. 4.2); None without replicates."""
+    g = np.asarray(null_gains, float)
+    if g.size == 0:
+        return None
+    return float((1 + np.sum(g >= observed)) / (1 + g.size))
+
+
 # --- the signature route of the verdict -------------------------------------------------------
 
 #: a named candidate's -log10 p must exceed the next passing one's by this much, else ambiguous
@@ -442,7 +515,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     significant on its own (the verdict was "none").
 
     A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
-    (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) and the
+    (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) more than it
+    improves the null replicates' held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the
     leave-one-training-point-out fits improve the left-out points. A candidate below the
     p threshold whose fits do not validate still locates a mismatch: with no candidate
     passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
@@ -474,13 +548,18 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     thr = ALPHA / len(eids)
     train = [p for p in points if p.role == "train"]
     held = [p for p in points if p.role == "heldout"]
+    hnull = HeldoutNull(points, cache_dir=cache_dir)
     fits = []
     for g in tests:
         pval, nm = pv[g.id]
         # profile interval in the null's dispersion: Q <= Qmin + 2.71 a (quasi-likelihood)
         interval = profile_interval(g.grid, g.q, g.q.min() + 2.71 * nm.a)
         hg = point_gain(held, cal, g.id, g.theta) / g.phi
+        hp = None
         loo = 0.0
+        if pval < thr and held:
+            say(f"signature route: held-out test of {g.id} on the null replicates")
+            hp = heldout_pvalue(hg, hnull.gains(g.id, g.theta))
         if pval < thr and len(train) >= 2:
             th_loo = []
             for p_out in train:
@@ -491,7 +570,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             interval = jackknife_widen(interval, g.theta, th_loo, effect(g.id).bounds)
         f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
                 float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
-                signature_threshold=thr)
+                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA)
         fits.append(f)
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
@@ -521,8 +600,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             why = ("signature route: the recording departs from the nominal model along "
                    + ", ".join(f"{f.id} (p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
                    + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
-                   + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}, leave-one-point-out gain "
-                               f"{f.loo_gain:.1f}" for f in significant) + ")")
+                   + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}{_hp(f)}, leave-one-point-out "
+                               f"gain {f.loo_gain:.1f}" for f in significant) + ")")
             if not held:
                 why += "; with fewer than 4 operating points no point is held out"
             return Verdict("unexplained", None, fits, why), cells_of(significant), dict(info, reason=why)
@@ -537,7 +616,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
     located = cells_of([best] + tied)
     why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
-           f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}, "
+           f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}{_hp(best)}, "
            f"leave-one-point-out gain {best.loo_gain:.1f}")
     if tied:
         why += f"; tied within {SIGNATURE_MARGIN:g} decade: {', '.join(f'{t.id} p {t.signature_p:.2g}' for t in tied)}"
@@ -547,3 +626,9 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                 located, info)
     return Verdict("named", best.id, fits, why), located, info
 
+
+def _hp(f) -> str:
+    """' (null p 0.04 < 0.1)' for a fit's held-out test, '' when it was not run."""
+    if f.heldout_p is None:
+        return ""
+    return f" (null p {f.heldout_p:.2g} {'<' if f.heldout_p < f.heldout_threshold else '>='} {f.heldout_threshold:g})"
