@@ -55,8 +55,8 @@ import math
 
 import numpy as np
 
-from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, needs_rung,
-                        profile_interval, value_change)
+from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, profile_interval,
+                        value_change)
 from .compare import Calibration, PointData, _sim_features, _vector, scored_mask
 
 __all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points"]
@@ -165,8 +165,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     fp = filtered_points(points, eid, fc, cache_dir)
     g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
     # one secant step at the new theta (as refine_candidate): a rung there, if none is near
-    if needs_rung(points, eid, g.theta):
-        compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta)
+    if compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta):
         fp = filtered_points(points, eid, fc, cache_dir)
         g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
         profiles[u_best] = _profile(fp, cal, eid, cells=cells)

@@ -275,12 +275,14 @@ def ladder_jobs(points: list[PointData], eids) -> list:
 
 
 def compute_templates(points: list[PointData], eid: str, cache_dir=None, progress=None,
-                      theta_ref: float | None = None) -> None:
+                      theta_ref: float | None = None) -> bool:
     """Template ladder per point: engine runs at LADDER x the catalogue's reference value
     (inside the bounds), each stored as (theta, c(theta) - c_nom) in ``p.templates[eid]``
     (sorted by |theta|). With ``theta_ref`` one rung is added there (secant refinement),
-    unless a rung lies within 10 % of it."""
+    unless theta_ref is 0 or a rung lies within 10 % of it. Returns whether any point's
+    ladder changed (a fit on the old ladder then needs refitting)."""
     e = effect(eid)
+    changed = False
     for p in points:
         if theta_ref is None:
             if eid in p.templates:
@@ -301,8 +303,10 @@ def compute_templates(points: list[PointData], eid: str, cache_dir=None, progres
         if not rungs:
             rungs = [(float(e.ref), np.zeros_like(p.nom))]
         rungs.sort(key=lambda r: abs(r[0]))
+        changed = changed or len(rungs) != len(p.templates.get(eid, ()))
         p.templates[eid] = rungs
         p.template_ref[eid] = rungs[-1][0]
+    return changed
 
 
 def _chi2(points, cal, eid, theta, roles=("train",), cells: set | None = None) -> float:
@@ -560,13 +564,6 @@ def refine_candidate(points: list[PointData], cal: Calibration, fit: "Fit", loca
     return fit
 
 
-def needs_rung(points: list[PointData], eid: str, theta: float) -> bool:
-    """Whether a secant rung at ``theta`` is due: theta is not 0 and no rung of ``eid`` lies
-    within 10 % of it (on the first point's ladder, as :func:`compute_templates` adds rungs at
-    every point alike)."""
-    return theta != 0.0 and not any(abs(theta - r[0]) <= 0.1 * abs(r[0]) for r in points[0].templates[eid])
-
-
 def signature_cells(points: list[PointData], eid: str) -> set:
     """(point label, cell) of every scored cell, at every point, that lies in the predicted
     signature of ``eid`` (the catalogue's ``signature``, as :func:`screen` uses it)."""
@@ -613,8 +610,7 @@ def refit_on_signature(points: list[PointData], cal: Calibration, fit: "Fit", lo
     if not cells or len(cells) >= SIGNATURE_REFIT_MAX_FRACTION * n_all:
         return fit
     g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
-    if needs_rung(points, fit.id, g.theta):
-        compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=g.theta)
+    if compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=g.theta):
         g = fit_candidate(points, cal, fit.id, fit.signature_hits, located, cache_dir=cache_dir, cells=cells)
     train = {p.label for p in points if p.role == "train"}
     n_train = sum(lab in train for lab, _ in cells)
