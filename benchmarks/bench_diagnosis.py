@@ -9,7 +9,33 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-18, ``--controls 60 --control-seed 5000 --workers 2``, on a new
+Last full run (2026-12-19, same options, 687 s with the engine runs of the run below cached):
+the signature route's held-out gain judged against the same gain on the null replicates'
+held-out points (bearing_model.diagnosis.signature.HeldoutNull, bootstrap p < 0.1) instead
+of against zero. One verdict moved: misalignment_1016 unexplained -> named (3.98e-4 against
+4e-4; held-out gain -5.3, null p 0.08; leave-one-point-out gain 39.4). locate 18/22, top-1
+16/22 (16/20 of the C4-detectable, none named wrongly), parameter within 20 % 15/16,
+interval coverage 13/16, false discoveries 1/60, out-of-catalogue "unexplained" 2/2,
+held-out located NRMSE gain median 0.18 (>= 30 % in 8/16), no held-out channel worse by > 5 %
+in 14/16. The significant candidates of the controls: control_5053 race_defect null p 0.92.
+On the realisation of 2026-12-18 (its engine, its cached runs; 728 s) all 84 verdicts are
+unchanged; control_5006's cage_imbalance has null p 0.76 there.
+
+Full run before (2026-12-19, same options, from an empty cache in 1468 s): the engine without
+fused multiply-add contraction and with the step controller's proposal kept after a clipped
+last step (bearing_model/kernels.py, integrate.py), so every chaotic realisation is new; the
+diagnosis code is that of the run below. locate 18/22 (18/20 of the C4-detectable: both
+cage_imbalance cases fail C4 here), top-1 15/22 (none named wrongly), parameter within 20 %
+14/15 (outside: gas_drag_1006 +35 %), interval coverage 12/15 (race_defect_1018 and _1019,
+raceway_waviness_1014), false discoveries 1/60 (control_5053, "unexplained"), out-of-catalogue
+"unexplained" 2/2, held-out located NRMSE gain median 0.31 (>= 30 % in 8/15), no held-out
+channel worse by > 5 % in 13/15. Moved against the run below, all by realisation (the same
+method): pocket_wear_1003 named -> none (p 7.7e-4 -> 1.9e-3 against 9.1e-4),
+misalignment_1016 named -> unexplained (3.98e-4 against 4e-4, held-out gain -5.3),
+control_5006 unexplained -> none, control_5053 none -> unexplained, the two cage_imbalance
+cases now expect "none".
+
+Full run before (2026-12-18, ``--controls 60 --control-seed 5000 --workers 2``, on a new
 machine): the previous code from an empty cache in 1484 s (its 84 verdict.json and its table
 those of 2026-12-17 below), then with the named parameter of the cell route estimated on its
 signature cells (bearing_model.diagnosis.catalogue.refit_on_signature) in 614 s, cached.
