@@ -338,7 +338,11 @@ class TractionLaw:
         # Wbar <= 0 (no contact): finite placeholder at the lower end; NaN propagates.
         wbar = np.where(wbar <= 0.0, self.wbar_min, wbar)
         if self.extrapolation == "clamp":
-            wbar = np.clip(wbar, self.wbar_min, self.wbar_max)
+            # np.clip returns a numpy scalar for a 0-d array, and a scalar's ** is libm's pow
+            # where a 0-d array's is numpy's SIMD loop (1 ulp apart on AVX-512 machines): kept
+            # an array, so that both rules evaluate Eq. (2) with the same arithmetic inside
+            # the calibrated interval
+            wbar = np.asarray(np.clip(wbar, self.wbar_min, self.wbar_max))
         return wbar
 
     def coefficients_at_wbar(self, wbar):
