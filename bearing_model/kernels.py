@@ -48,12 +48,16 @@ from numba import njit
 from . import state as S
 
 _TINY = 1e-300
-# fast-math flags without "nnan"/"ninf": the integrator must still see non-finite values; and
-# without "contract" (fused multiply-add): with it, kernels compiled in the running process and
-# loaded from numba's cache rounded differently, which a chaotic cage whirl grows to tens of um
-# (tests/test_reproducibility.py). Leaving it out costs 6 % per right-hand-side evaluation
-# (6.38 against 6.03 us, alternating runs in one process, 2026-12-19).
-_FM = {"nsz", "arcp", "afn", "reassoc"}
+# No fast-math flags: strict IEEE arithmetic, so that LLVM cannot round a kernel compiled in
+# the running process differently from the same kernel loaded from numba's cache
+# (tests/test_reproducibility.py; a chaotic cage whirl grows any rounding difference to tens
+# of um). Fused multiply-add contraction ("contract") broke that on one machine (85 um in
+# cage_y over 0.1 s), reassociation ("reassoc") on an AVX-512 machine (AMD EPYC, 2026-12-19),
+# where "nsz", "arcp" and "afn" alone did not. Runs on different machines may still differ
+# (libm, SIMD width). Without any flag a right-hand-side evaluation cost the same as with
+# "nsz", "arcp", "afn" and "reassoc" within that machine's noise (6.47 against 6.71 us, best of
+# 5 alternating processes of 5 timings each); removing "contract" alone cost 6 % on a quieter
+# machine (6.38 against 6.03 us).
 
 
 @njit(cache=True, inline="always")
@@ -97,7 +101,7 @@ def traction_table(TL, wbar_inner, wbar_outer):
     return tab
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True)
 def _traction_coeffs(q13, c, TAB):
     """Eq. (2): A, B, C, D of contact type c (0 inner, 1 outer) at q13 = Q^(1/3) [N^(1/3)]."""
     u = q13 * ((TABLE_N - 1) / TABLE_Q13_MAX)
@@ -112,7 +116,7 @@ def _traction_coeffs(q13, c, TAB):
             g * TAB[c, i, 2] + f * TAB[c, i + 1, 2], g * TAB[c, i, 3] + f * TAB[c, i + 1, 3])
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True)
 def _race_contact(
     # ball
     bx, by, bz, vbx, vby, vbz, wbx, wby, wbz, Rb, mb,
@@ -347,7 +351,7 @@ def ring_kinematics(t, y, P, Z):
             y[r0 + S.RVX], y[r0 + S.RVY], y[r0 + S.RVZ], y[r0 + S.RWY], y[r0 + S.RWZ])
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True)
 def rhs(t, y, P, BP, GN, GW, TL, dy, diag, want_diag):
     """dy/dt of the bearing state; fills ``diag`` when ``want_diag``.
 

@@ -6,11 +6,11 @@ kernels (and writes the cache), the second loads them. Both run the same 0.1 s s
 an operating point where the cage whirl is chaotic, so any difference in rounding grows into
 a different trajectory; the channels must be bit-identical.
 
-The kernels' fast-math flags leave out fused multiply-add contraction ("contract",
-bearing_model/kernels.py): with it the two differed, by up to 85 um in cage_y over this run
-(LLVM contracted differently when compiling for the running process and for the cache), so a
-diagnosis from an empty engine-run cache could differ from a cached one. Leaving it out costs
-6 % per right-hand-side evaluation.
+The kernels have no fast-math flags (bearing_model/kernels.py): with fused multiply-add
+contraction ("contract") the two differed by up to 85 um in cage_y over this run on one
+machine, and with reassociation ("reassoc") on an AVX-512 machine (LLVM transformed the code
+differently when compiling for the running process and for the cache), so a diagnosis from an
+empty engine-run cache could differ from a cached one.
 """
 from __future__ import annotations
 
