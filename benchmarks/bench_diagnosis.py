@@ -9,7 +9,34 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-19, same options, 687 s with the engine runs of the run below cached):
+Last full run (2026-12-19, same options, on a 2-core AVX-512 machine, from an empty cache in
+1600 s): the engine without any fast-math flags (bearing_model/kernels.py: reassociation made
+compiled and cached kernels round differently on this machine), so every chaotic realisation
+is new; the diagnosis code is that of the run below. locate 16/20 of the C4-detectable
+(16/22 of all effect cases; pocket_wear_1002 and traction_change_1010 fail C4 and are
+answered "none"), top-1 14/20 (none named wrongly), parameter within 20 % 12/14 (outside:
+gas_drag_1006 +28 %, gravity_1020 +64 %), interval coverage 11/14, false discoveries 0/60,
+out-of-catalogue "unexplained" 2/2, held-out located NRMSE gain median 0.31 (>= 30 % in
+7/14), no held-out channel worse by > 5 % in 13/14 (ball_diameter_variation_1012: -11 %).
+Missed among the detectable: cage_imbalance_1000 ("unexplained" along raceway_waviness, p
+4.4e-4, held-out null p 0.32), cage_imbalance_1001 and pocket_wear_1003 ("none"),
+misalignment_1016 ("none", p 1.4e-3 against 9.1e-4), gas_drag_1007 ("unexplained": Delta BIC
+71, held-out chi^2 gain +76, leave-one-point-out gain -13.5), gravity_1021 ("unexplained":
+p 1.3e-7, held-out null p 0.12).
+
+Fresh effect seeds, never run before this one (``--seed 3000 --controls 30 --control-seed
+6000 --workers 2``, 54 cases in 987 s, the nominal runs cached): locate 12/21 of the C4-detectable, top-1 11/21 (none named
+wrongly), parameter within 20 % 9/11, interval coverage 9/11, false discoveries 0/30,
+out-of-catalogue "unexplained" 2/2, held-out located NRMSE gain median 0.78 (>= 30 % in
+8/10), no held-out channel worse by > 5 % in 10/11. Misses: cage_imbalance_3001,
+pocket_wear_3002 and _3003, gas_drag_3006, traction_change_3010 and _3011,
+ball_diameter_variation_3012, misalignment_3016 and gravity_3020 "none" (cage imbalance, pocket
+wear and traction change at both severities, the others at the smaller: best signature p
+0.0028-0.4 against 9.1e-4), land_damping_3008
+"unexplained" (cell route). Control p-values of the signature route: 0/330 below the
+threshold, 4/330 below 0.01.
+
+Full run before (2026-12-19, same options, 687 s with the engine runs of the run below cached):
 the signature route's held-out gain judged against the same gain on the null replicates'
 held-out points (bearing_model.diagnosis.signature.HeldoutNull, bootstrap p < 0.1) instead
 of against zero. One verdict moved: misalignment_1016 unexplained -> named (3.98e-4 against
