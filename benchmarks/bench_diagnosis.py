@@ -30,9 +30,9 @@ wrongly), parameter within 20 % 9/11, interval coverage 9/11, false discoveries 
 out-of-catalogue "unexplained" 2/2, held-out located NRMSE gain median 0.78 (>= 30 % in
 8/10), no held-out channel worse by > 5 % in 10/11. Misses: cage_imbalance_3001,
 pocket_wear_3002 and _3003, gas_drag_3006, traction_change_3010 and _3011,
-ball_diameter_variation_3012, misalignment_3016 and gravity_3020 "none" (cage imbalance, pocket
-wear and traction change at both severities, the others at the smaller: best signature p
-0.0028-0.4 against 9.1e-4), land_damping_3008
+ball_diameter_variation_3012, misalignment_3016 and gravity_3020 "none" (pocket wear and
+traction change at both severities, cage imbalance at the larger, the smaller failing C4, the
+others at the smaller: best signature p 0.0028-0.4 against 9.1e-4), land_damping_3008
 "unexplained" (cell route). Control p-values of the signature route: 0/330 below the
 threshold, 4/330 below 0.01.
 
