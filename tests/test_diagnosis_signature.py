@@ -185,14 +185,11 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
     assert S.heldout_pvalue(0.0, np.array([])) is None
 
 
-def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkeypatch):
-    """The bootstrap null is cached by what it depends on; each candidate's profile grid spans
-    its catalogue bounds, so an edit of the bounds must not reuse a null computed before it."""
-    import dataclasses
-
+def _race_defect_points(tmp_path, monkeypatch):
+    """Points of a synthetic race-defect recording on the fake engine, with the race_defect
+    templates computed: (points, engine-run cache folder)."""
     from bearing_model.diagnosis import catalogue, compare, simcache
     from bearing_model.diagnosis.recording import read_recording_set
-    from bearing_model.diagnosis.signature import null_replicates
     from tests.support.synthetic_bearing import fake_engine, write_recording
 
     engine = fake_engine(lambda spec, op: spec.imperfections.outer_defect_depth / 1e-6)
@@ -204,6 +201,18 @@ def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkey
     points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=cache)
     compare.choose_roles(points)
     catalogue.compute_templates(points, "race_defect", cache_dir=cache)
+    return points, cache
+
+
+def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkeypatch):
+    """The bootstrap null is cached by what it depends on; each candidate's profile grid spans
+    its catalogue bounds, so an edit of the bounds must not reuse a null computed before it."""
+    import dataclasses
+
+    from bearing_model.diagnosis import catalogue
+    from bearing_model.diagnosis.signature import null_replicates
+
+    points, cache = _race_defect_points(tmp_path, monkeypatch)
     a = null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
     assert len(a["race_defect"]) == 2 and len(list(cache.glob("null-*.json"))) == 1
     b = null_replicates(points, ["race_defect"], n=2, cache_dir=cache)  # read back
@@ -213,3 +222,21 @@ def test_the_null_is_recomputed_when_a_candidates_bounds_change(tmp_path, monkey
     monkeypatch.setitem(catalogue._BY_ID, "race_defect", dataclasses.replace(e, bounds=(0.0, 0.5 * e.bounds[1])))
     null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
     assert len(list(cache.glob("null-*.json"))) == 2
+
+
+def test_null_replicates_hands_its_sets_to_the_held_out_null(tmp_path, monkeypatch):
+    """The replicate sets null_replicates builds are the ones the held-out test needs: handed
+    over, they are not built again, and the held-out gains equal those of sets built anew."""
+    points, cache = _race_defect_points(tmp_path, monkeypatch)
+    fresh = S.HeldoutNull(points, n=2, cache_dir=cache).gains("race_defect", 2e-6)
+    assert fresh.size == 2 and np.all(np.isfinite(fresh))
+    kept = S.HeldoutNull(points, n=2, cache_dir=cache)
+    S.null_replicates(points, ["race_defect"], n=2, cache_dir=cache, keep=kept)
+
+    def no_build(*a, **k):
+        raise AssertionError("replicate set built again")
+
+    monkeypatch.setattr(S, "replicate_set", no_build)
+    np.testing.assert_array_equal(kept.gains("race_defect", 2e-6), fresh)
+    with pytest.raises(ValueError, match="keep must be a HeldoutNull of the same points"):
+        S.null_replicates(points, ["race_defect"], n=3, cache_dir=cache, keep=S.HeldoutNull(points, n=2))

@@ -363,13 +363,19 @@ def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: boo
 
 
 def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cache_dir=None, progress=None,
-                    roll_off: bool = True) -> dict:
+                    roll_off: bool = True, keep: "HeldoutNull | None" = None) -> dict:
     """Delta of every candidate in ``eids`` on ``n`` null replicates: {eid: array of n}.
 
     Each replicate draws one set of form tolerances and sensor nuisances (module constants)
     for all points, runs the engine at every point (cached: the draws are seeded, so the same
     operating points reuse the runs), calibrates on the training points like the real
-    recording and runs :func:`group_test`. A replicate whose engine run stops is skipped."""
+    recording and runs :func:`group_test`. A replicate whose engine run stops is skipped.
+    ``keep``: a :class:`HeldoutNull` of the same points, ``n`` and ``roll_off``, handed every
+    replicate set built here, so that it does not build them again (22-25 s for a 6-point
+    set); with the null read from the cache nothing is built and it builds them itself."""
+    if keep is not None and (keep.points is not points or keep.n != n or keep.roll_off != roll_off):
+        raise ValueError("null_replicates: keep must be a HeldoutNull of the same points, n and roll_off "
+                         f"(got n={keep.n}, roll_off={keep.roll_off} for n={n}, roll_off={roll_off})")
     import hashlib
     import json
     from pathlib import Path
@@ -405,6 +411,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
         cal = calibrate(reps)
         for g in group_test(reps, cal, eids, roll_off):
             out[g.id].append(g.delta)
+        if keep is not None:
+            keep.add(reps, cal)
     cache.mkdir(parents=True, exist_ok=True)
     tmp = cache / f"null-{key}.{os.getpid()}.tmp"
     tmp.write_text(json.dumps({e: [float(x) for x in v] for e, v in out.items()}))
@@ -464,11 +472,21 @@ HELDOUT_ALPHA = 0.1  #: level of the held-out test of a significant candidate (o
 class HeldoutNull:
     """Held-out gains of a fit on the null replicates: the replicates of :func:`replicate_set`
     at every point of ``points``, each calibrated on its training points like the recording;
-    built on first use, shared by the candidates of one recording."""
+    built on first use (or handed over by :func:`null_replicates`), shared by the candidates
+    of one recording."""
 
     def __init__(self, points: list[PointData], n: int = NULL_REPLICATES, cache_dir=None, roll_off: bool = True):
         self.points, self.n, self.cache_dir, self.roll_off = points, n, cache_dir, roll_off
         self._sets = None
+
+    def add(self, reps: list[PointData], cal: Calibration) -> None:
+        """Keep replicate set ``reps`` calibrated as ``cal`` (replicates are added in order k)."""
+        if self._sets is None:
+            self._sets = []
+        train = [q for q in reps if q.role == "train"]
+        held = [q for q in reps if q.role == "heldout"]
+        if held and train:
+            self._sets.append((held, cal, _phi(train, cal, self.roll_off)))
 
     def _replicates(self) -> list:
         from .compare import calibrate
@@ -477,13 +495,8 @@ class HeldoutNull:
             self._sets = []
             for k in range(self.n):
                 reps = replicate_set(self.points, k, self.cache_dir, self.roll_off)
-                if reps is None:
-                    continue
-                cal = calibrate(reps)
-                train = [q for q in reps if q.role == "train"]
-                held = [q for q in reps if q.role == "heldout"]
-                if held and train:
-                    self._sets.append((held, cal, _phi(train, cal, self.roll_off)))
+                if reps is not None:
+                    self.add(reps, calibrate(reps))
         return self._sets
 
     def gains(self, eid: str, theta: float) -> np.ndarray:
@@ -543,12 +556,12 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     ensure_chaos(points, cache_dir=cache_dir)
     tests = group_test(points, cal, eids)
     say(f"signature route: {NULL_REPLICATES} null replicates")
-    nulls = null_replicates(points, eids, cache_dir=cache_dir)
+    hnull = HeldoutNull(points, cache_dir=cache_dir)
+    nulls = null_replicates(points, eids, cache_dir=cache_dir, keep=hnull)
     pv = signature_pvalues(tests, nulls)
     thr = ALPHA / len(eids)
     train = [p for p in points if p.role == "train"]
     held = [p for p in points if p.role == "heldout"]
-    hnull = HeldoutNull(points, cache_dir=cache_dir)
     fits = []
     for g in tests:
         pval, nm = pv[g.id]
