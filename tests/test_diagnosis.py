@@ -289,6 +289,9 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     case = CaseSpec("defect", 4, "race_defect", 3e-6, OPS4)
     rec = generate_case(case, tmp_path / "rec", cache_dir=cache, workers=2)
     assert rec["C1"] and rec["C4"]
+    # the nominal model predicts the defect's signature (BPFO lines): its matched filter alone
+    # detects it, as the truth's does
+    assert rec["C4_nominal"] and rec["z_nominal_signature"] > 3.09
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, workers=2)
     assert v["verdict"] == "named" and v["effect"] == "race_defect"
     assert abs(v["parameter"]["value"] - 3e-6) / 3e-6 < 0.5
@@ -304,7 +307,8 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     from bearing_model.diagnosis import diagnose
     from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
 
-    generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache, workers=2)
+    rec = generate_case(CaseSpec("control", 2, None, 0.0, OPS4), tmp_path / "rec", cache_dir=cache, workers=2)
+    assert rec["z_nominal_signature"] is None and rec["C4_nominal"] is None
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
     assert v["verdict"] == "none" and v["effect"] is None and v["parameter"] is None
     # no cell was significant, so the whole-signature route ran and found nothing either
@@ -482,6 +486,42 @@ def test_score_counts_the_signature_p_values_of_the_controls():
     assert s["ctrl_sig_p_below_0.01"][:2] == (3, 7)
     assert s["ctrl_sig_p_below_threshold"][:2] == (1, 7)
     assert s["ctrl_sig_p_expected_below_thr"] == pytest.approx(7 * 0.01 / 11)
+
+
+def test_matched_filter_z_is_bounded_by_the_oracle_and_reaches_it_along_the_true_signature():
+    """matched_filter_z (the nominal-signature oracle): Cauchy-Schwarz bound sqrt(sum s^2/var),
+    reached by any positive multiple of s; 0 along an orthogonal template or a zero one; the
+    sign of a template pointing the other way."""
+    from bearing_model.diagnosis.benchmark import matched_filter_z
+
+    rng = np.random.default_rng(3)
+    s = rng.standard_normal(50)
+    var = rng.uniform(0.5, 2.0, 50)
+    full = math.sqrt(np.sum(s * s / var))
+    assert matched_filter_z(s, 7.0 * s, var) == pytest.approx(full)
+    assert matched_filter_z(s, -s, var) == pytest.approx(-full)
+    for _ in range(20):
+        assert abs(matched_filter_z(s, rng.standard_normal(50), var)) <= full * (1 + 1e-12)
+    t = rng.standard_normal(50)
+    t -= (np.sum(s * t / var) / np.sum(s * s / var)) * s  # orthogonal to s in the 1/var metric
+    assert abs(matched_filter_z(s, t, var)) < 1e-12 * full
+    assert matched_filter_z(s, np.zeros(50), var) == 0.0
+
+
+def test_score_counts_the_nominal_signature_rows_on_the_c4_cases_only():
+    """locate_C4_nominal / top1_C4_nominal: over the C4 cases whose C4_nominal holds; a case
+    failing C4 is not counted whatever C4_nominal says, and the C4 rows are unchanged."""
+    from bearing_model.diagnosis.benchmark import score_cases
+
+    def case(c4, c4n, hit):
+        return {"name": "x", "effect": "gas_drag", "expected": "gas_drag" if c4 else "none", "verdict": "named"
+                if hit else "none", "named": "gas_drag" if hit else None, "false_discovery": False, "C1": True,
+                "C2": False, "C3": False, "C4": c4, "C4_nominal": c4n, "top1": hit, "top3": hit, "located_right": hit}
+
+    rows = [case(True, True, True), case(True, True, False), case(True, False, False), case(False, True, True)]
+    s = score_cases(rows)
+    assert s["locate_C4_nominal"][:2] == (1, 2) and s["top1_C4_nominal"][:2] == (1, 2)
+    assert s["locate"][:2] == (1, 3) and s["top1"][:2] == (1, 3)
 
 
 def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibrated_dc():

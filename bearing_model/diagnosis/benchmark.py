@@ -41,6 +41,22 @@ magnitude's noise); C4 holds when its square root exceeds 3.09 (one-sided p < 1e
 expected statistic). The earlier oracle, noise only and no chaos correction, is kept as
 ``C4_noise_only`` / ``z_oracle_noise_only``: in a chaotic whirl it counts the
 decorrelation as signature and calls almost every case detectable.
+
+C4 with the nominal model's signature (``C4_nominal``, recorded and scored beside C4, which
+stays the criterion of the expected answer). The C4 oracle knows the truth's signature s, and
+so the truth's form (its traction integration, clearances, traction level, integrator). A
+tool knows only what the nominal model predicts: T = f(nominal with the effect at the true
+theta) - f(nominal), the diagnosis's own template. ``z_nominal_signature`` is the matched
+filter along T applied to the truth's signature, in the oracle's variance: sum (s T /
+sigma^2) / sqrt(sum T^2 / sigma^2), the expected z of the best test a tool that knows the
+effect and its size, but not the truth's form, could make; ``C4_nominal`` holds when C4 holds
+and it exceeds 3.09. Where the effect's signature depends on the form within its tolerances,
+s and T point in different directions and C4 holds while C4_nominal does not. Measured on
+cage_imbalance_1001 (theta 4e-5 m, z_oracle 7.4): the signature at 10000 rpm is reproducible
+(cos(s, s') 0.84-0.94 between the truth and the truth with traction x (1 + 1e-6)), but any
+one form change within the tolerances turns it (cos 0.19-0.89 with the nominal's for strips
+3, the truth's clearances, the truth's traction or rtol 1e-7), and the truth's form as a
+whole makes it orthogonal to the nominal's (cos 0.00 and -0.08): z_nominal_signature 1.7.
 """
 from __future__ import annotations
 
@@ -61,7 +77,7 @@ from .recording import write_run
 from .simcache import OUTPUT_INTERVAL, STARTUP, sensor_chain, simulate_channels
 from .simcache import first_order_lowpass as _lowpass
 
-__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "run_case", "run_benchmark", "study_point", "case_list",
+__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "matched_filter_z", "run_case", "run_benchmark", "study_point", "case_list",
            "score_cases", "format_table"]
 
 #: (rpm, axial N, radial N): 3 speeds x 2 axial loads (chosen where the cage orbit is regular:
@@ -158,17 +174,33 @@ def _rms(x):
 NULL_PERTURBATION = 1e-6
 
 
-def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None) -> tuple[float, dict, float]:
-    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2), the per-point contributions
-    and the z of the excess over chaos. ``feats``: per point the features (with, without the
-    effect) of the noise-free truth runs."""
-    from .compare import MASKED_CELLS, prepare_points
+def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid: str | None = None,
+                theta: float = 0.0) -> tuple[float, dict, float, float | None]:
+    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2), the per-point contributions,
+    the z of the excess over chaos and the nominal-signature z (module doc, ``C4_nominal``;
+    None without a catalogue effect ``eid`` or when its nominal run cannot be made).
+    ``feats``: per point the features (with, without the effect) of the noise-free truth runs."""
+    from .catalogue import _template_run
+    from .compare import MASKED_CELLS, cell_values, prepare_points
     from .recording import read_recording_set
 
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir, workers=workers)
+    nominal_sig = eid in EFFECT_IDS and theta != 0.0
+    if nominal_sig and workers and workers > 1:
+        from .simcache import prefetch
+
+        prefetch([(effect(eid).spec_at(p.spec, theta), p.op, p.window) for p in points], cache_dir, workers)
     total, per, chaos_var = 0.0, {}, 0.0
+    mf = []  # (s, T, sigma^2) of every cell: the truth's and the nominal's signature
     for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
+        tv = None
+        if nominal_sig:
+            t = _template_run(p, eid, theta, cache_dir)
+            if t is None:
+                nominal_sig = False
+            else:  # the change of every compared value (magnitude of an order cell, a real value)
+                tv = cell_values(p.nom + t, p.is_order) - cell_values(p.nom, p.is_order)
         acc = 0.0
         for i, cell in enumerate(p.cells):
             if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:
@@ -184,12 +216,25 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None) -> t
             if var > 0:
                 acc += (sgn * sgn - s0 * s0) / var
                 chaos_var += 2.0 * (s0 * s0 / var) ** 2
+                if tv is not None:
+                    mf.append((sgn, float(tv[i]), var))
         per[p.label] = acc
         total += acc
     # z of the excess over the chaos-only change (each cell's chaos change taken as a random
     # variable of variance s0^2: sum s^2/var then has spread sqrt(2 sum (s0^2/var)^2))
     z_excess = total / math.sqrt(chaos_var) if chaos_var > 0 else (math.inf if total > 0 else 0.0)
-    return math.sqrt(max(total, 0.0)), per, z_excess
+    z_nominal = matched_filter_z(*np.array(mf).reshape(-1, 3).T) if nominal_sig else None
+    return math.sqrt(max(total, 0.0)), per, z_excess, z_nominal
+
+
+def matched_filter_z(s: np.ndarray, t: np.ndarray, var: np.ndarray) -> float:
+    """Expected z of a matched filter along the template ``t`` on data whose mean is ``s``,
+    with independent cell variances ``var``: sum(s t / var) / sqrt(sum(t^2 / var)); 0 for a
+    zero template. By Cauchy-Schwarz it is at most sqrt(sum(s^2 / var)), with equality when t
+    is proportional to s (the oracle that knows s)."""
+    s, t, var = (np.asarray(x, float) for x in (s, t, var))
+    tt = float(np.sum(t * t / var))
+    return float(np.sum(s * t / var)) / math.sqrt(tt) if tt > 0 else 0.0
 
 
 def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers: int | None = None) -> dict:
@@ -339,14 +384,18 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     rec["z_oracle_noise_only"] = float(math.sqrt(zor))
     rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
     if case.effect is not None:
-        snr, per, z_excess = _oracle_snr(folder, runs, feats, cache_dir, workers)
+        snr, per, z_excess, z_nom = _oracle_snr(folder, runs, feats, cache_dir, workers, case.effect, case.theta)
         rec["z_oracle"] = snr
         rec["z_oracle_per_point"] = per
         rec["z_excess_over_chaos"] = z_excess
         rec["C4"] = bool(snr > 3.09 and z_excess > 3.09)
+        rec["z_nominal_signature"] = z_nom
+        rec["C4_nominal"] = None if z_nom is None else bool(rec["C4"] and z_nom > 3.09)
     else:
         rec["z_oracle"] = None
         rec["C4"] = None
+        rec["z_nominal_signature"] = None
+        rec["C4_nominal"] = None
     return rec
 
 
@@ -412,15 +461,16 @@ def _progress_line(rec: dict) -> str:
     if "skipped" in rec:
         return f"{rec['name']:28s} skipped: {rec['skipped']}"
     z = rec.get("z_oracle")
+    zn = rec.get("z_nominal_signature")
     return (f"{rec['name']:28s} C1-4 {''.join('1' if rec.get(c) else '0' for c in ('C1', 'C2', 'C3', 'C4'))} "
-            f"z_oracle {z if z is not None else float('nan'):6.1f} "
+            f"z_oracle {z if z is not None else float('nan'):6.1f} z_nominal {zn if zn is not None else float('nan'):6.1f} "
             f"expected {rec['expected']:24s} got {rec['verdict']:11s} {str(rec.get('named')):24s} "
             f"({rec['time_diagnose_s']:.0f} s)")
 
 
 #: outputs of a benchmark case in the study table (the full row is in its summary.json)
 STUDY_OUTPUTS = ("expected", "verdict", "named", "top1", "located_right", "false_discovery", "z_oracle",
-                 "time_diagnose_s")
+                 "z_nominal_signature", "time_diagnose_s")
 
 
 def study_point(params) -> tuple[dict, None]:
@@ -556,6 +606,12 @@ def score_cases(rows: list) -> dict:
     for name, key in (("locate_all_effect_cases", "located_right"), ("top1_all_effect_cases", "top1")):
         k = sum(bool(r.get(key)) for r in eff)  # whatever C4 says (the same cases, no selection)
         s[name] = (k, len(eff), wilson(k, len(eff)))
+    # the C4 cases whose signature the nominal model predicts (module doc): a decomposition of
+    # the misses, not the criterion of the expected answer
+    detn = [r for r in det if r.get("C4_nominal")]
+    for name, key in (("locate_C4_nominal", "located_right"), ("top1_C4_nominal", "top1")):
+        k = sum(bool(r.get(key)) for r in detn)
+        s[name] = (k, len(detn), wilson(k, len(detn)))
     named = [r for r in det if r.get("top1") and "param_rel_err" in r]
     k = sum(r["param_rel_err"] <= 0.2 for r in named)
     s["param_within_20pct"] = (k, len(named), wilson(k, len(named)))
