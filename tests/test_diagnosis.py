@@ -548,3 +548,33 @@ def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibra
     assert t["located"]["gain"] == pytest.approx(1.0)
     # cage_y: its order cell only (1e-6 off out of 2e-6), the DC change is not seen
     assert t["cage_y"]["before"] == pytest.approx(0.5) and t["cage_y"]["after"] == pytest.approx(0.5)
+
+
+def test_nrmse_located_row_is_the_rms_of_the_channels_nrmse_and_independent_of_units():
+    """nrmse_table's "located" row over cells of two channels: the RMS of the two channels'
+    NRMSE on their located cells (hand-computed), and the same with one channel in other units
+    (x 1e6). Pooled, the torque cell (1e-2 N m) would outweigh the probe cell (1e-6 m) and the
+    row would show the torque's gain alone."""
+    from bearing_model.diagnosis.compare import Calibration, PointData
+    from bearing_model.diagnosis.pipeline import nrmse_table
+    from bearing_model.parameters import OperatingPoint
+
+    cells = [("friction_torque", "cage", 3), ("cage_y", "cage", 2)]
+
+    def table(scale_y):
+        sc = np.array([1.0, scale_y])
+        meas = np.array([0.012, 2e-6], complex) * sc
+        nom = np.array([0.010, 1e-6], complex) * sc
+        p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000, 1000, 800), label="pt",
+                      window=0.08, cells=cells, is_order=np.array([True, True]), meas=meas, sig_meas=np.ones(2),
+                      nom=nom, J_traction=np.zeros(2, complex), sig_form=np.zeros(2), role="heldout")
+        extra = {"pt": np.array([0.0, 1e-6], complex) * sc}  # mends the probe cell, not the torque
+        return nrmse_table([p], Calibration(), extra, set(cells))["heldout"]["located"]
+
+    t = table(1.0)
+    before = math.sqrt(((0.002 / 0.012) ** 2 + 0.5 ** 2) / 2)
+    after = math.sqrt(((0.002 / 0.012) ** 2 + 0.0) / 2)
+    assert t["before"] == pytest.approx(before) and t["after"] == pytest.approx(after)
+    assert t["gain"] == pytest.approx(1 - after / before) and t["channels"] == 2
+    t6 = table(1e6)
+    assert t6["gain"] == pytest.approx(t["gain"]) and t6["before"] == pytest.approx(t["before"])

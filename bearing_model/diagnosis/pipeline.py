@@ -44,9 +44,16 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
 
     NRMSE_ch = ||m - p|| / ||m|| over the channel's scored cells (magnitudes of order cells,
     band and DC values; the DC cells of the probes, ``OFFSET_CHANNELS``, are left out because
-    their offsets are calibrated), and the same over the located cells only. The DC cells of
-    the other channels are physics the model predicts (mean cage speed, mean friction torque:
-    the signatures of gas drag and of a traction change)."""
+    their offsets are calibrated). The DC cells of the other channels are physics the model
+    predicts (mean cage speed, mean friction torque: the signatures of gas drag and of a
+    traction change).
+
+    The row "located" is over the located cells only. Its cells belong to several channels of
+    different units (m, rad/s, N m, m/s^2), so it is the root mean square over those channels
+    of each channel's NRMSE on its located cells, sqrt(mean_ch ||m - p||_ch^2 / ||m||_ch^2):
+    dimensionless, and unchanged by a change of any channel's unit. (Until 2026-12-19 it was
+    ||m - p|| / ||m|| over the located cells pooled, in which the accelerometer cells, of
+    order 1 m/s^2, outweighed the probe cells, of order 1e-5 m, by ten decades.)"""
     acc: dict = {}
     for p in points:
         m = measured(p)
@@ -56,17 +63,26 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         for i, c in enumerate(p.cells):
             if not sm[i] or (c[2] == "DC" and c[0] in OFFSET_CHANNELS):
                 continue
-            for key in ((p.role, c[0]),) + (((p.role, "located"),) if c in located_cells else ()):
+            for key in ((p.role, c[0]),) + (((p.role, ("located", c[0])),) if c in located_cells else ()):
                 d = acc.setdefault(key, [0.0, 0.0, 0.0])
                 d[0] += (m[i] - b[i]) ** 2
                 d[1] += (m[i] - a[i]) ** 2
                 d[2] += m[i] ** 2
     out: dict = {}
+    located: dict = {}
     for (role, ch), (eb, ea, mm) in acc.items():
         if mm <= 0:
             continue
+        if isinstance(ch, tuple):  # a channel's located cells: the squared NRMSE, for the mean below
+            located.setdefault(role, []).append((eb / mm, ea / mm))
+            continue
         nb, na = math.sqrt(eb / mm), math.sqrt(ea / mm)
         out.setdefault(role, {})[ch] = {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0}
+    for role, sq in located.items():
+        nb = math.sqrt(sum(x[0] for x in sq) / len(sq))
+        na = math.sqrt(sum(x[1] for x in sq) / len(sq))
+        out.setdefault(role, {})["located"] = {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0,
+                                               "channels": len(sq)}
     return out
 
 

@@ -240,7 +240,8 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
           "| role | channel | before | after | gain |", "|---|---|---|---|---|"]
     for role, chans in res["nrmse"]["per_role"].items():
         for chn, v in chans.items():
-            L.append(f"| {role} | {chn} | {v['before']:.3f} | {v['after']:.3f} | {100 * v['gain']:.1f} % |")
+            name = chn if chn != "located" else f"located cells (RMS of {v.get('channels', '?')} channels' NRMSE)"
+            L.append(f"| {role} | {name} | {v['before']:.3f} | {v['after']:.3f} | {100 * v['gain']:.1f} % |")
     L += ["", "## Figures", ""]
     for fn, cap in figs:
         if fn:
