@@ -522,6 +522,14 @@ def test_score_counts_the_nominal_signature_rows_on_the_c4_cases_only():
     s = score_cases(rows)
     assert s["locate_C4_nominal"][:2] == (1, 2) and s["top1_C4_nominal"][:2] == (1, 2)
     assert s["locate"][:2] == (1, 3) and s["top1"][:2] == (1, 3)
+    # the power curve: the C4 cases by z_nominal_signature band, each case in one band
+    zs = [20.0, 12.0, 5.0, 1.0, 20.0]  # the last fails C4 and is in no band
+    rows = [dict(case(z != 1.0 or i == 3, z > 3.09, i % 2 == 0), z_nominal_signature=z) for i, z in enumerate(zs)]
+    rows[-1]["C4"] = False
+    s = score_cases(rows)
+    assert s["top1_z_nominal_>=12"][:2] == (1, 2)  # 20 (hit) and 12 (miss)
+    assert s["top1_z_nominal_3.09-6"][:2] == (1, 1) and s["locate_z_nominal_<3.09"][:2] == (0, 1)
+    assert s["top1_z_nominal_6-12"][:2] == (0, 0)
 
 
 def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibrated_dc():

@@ -581,6 +581,10 @@ def _score(rec, v) -> dict:
     return out
 
 
+#: bands of z_nominal_signature of the score table's power curve (the first starts at C4's 3.09)
+Z_NOMINAL_BANDS = ((-math.inf, 3.09), (3.09, 6.0), (6.0, 12.0), (12.0, math.inf))
+
+
 def score_cases(rows: list) -> dict:
     """Aggregate scores with Wilson 95 % bounds."""
     def wilson(k, n):
@@ -612,6 +616,13 @@ def score_cases(rows: list) -> dict:
     for name, key in (("locate_C4_nominal", "located_right"), ("top1_C4_nominal", "top1")):
         k = sum(bool(r.get(key)) for r in detn)
         s[name] = (k, len(detn), wilson(k, len(detn)))
+    # the same by the size of that signature (a power curve): C4 cases by z_nominal_signature
+    for lo, hi in Z_NOMINAL_BANDS:
+        band = [r for r in det if r.get("z_nominal_signature") is not None and lo <= r["z_nominal_signature"] < hi]
+        tag = f">={lo:g}" if not math.isfinite(hi) else f"<{hi:g}" if not math.isfinite(lo) else f"{lo:g}-{hi:g}"
+        for name, key in (("locate", "located_right"), ("top1", "top1")):
+            k = sum(bool(r.get(key)) for r in band)
+            s[f"{name}_z_nominal_{tag}"] = (k, len(band), wilson(k, len(band)))
     named = [r for r in det if r.get("top1") and "param_rel_err" in r]
     k = sum(r["param_rel_err"] <= 0.2 for r in named)
     s["param_within_20pct"] = (k, len(named), wilson(k, len(named)))

@@ -52,7 +52,9 @@ day, which left out every DC cell; with the DC cells the model predicts counted
 (:func:`.pipeline.nrmse_table`, the same day) they are 13/15, a median of 0.72, 10/12 and
 9/12 (the gas-drag cases' located cells are DC cells), and ball_diameter_variation_1012's
 torque is 10.8 % worse. gas_drag_1006's accelerometers are no longer worse once its cut-off
-is not profiled (:mod:`.bandwidth`, the same day): 14/15, and both at once 10/12.
+is not profiled (:mod:`.bandwidth`, the same day): 14/15, and both at once 10/12. (The
+located cells' figures here are of the NRMSE pooled over the located cells, which the
+accelerometer cells dominated; since 2026-12-19 that row is the RMS of the channels' NRMSE.)
 """
 from __future__ import annotations
 
