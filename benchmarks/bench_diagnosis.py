@@ -9,7 +9,27 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
-Last full run (2026-12-19, same options, on a 2-core AVX-512 machine, from an empty cache in
+Last full run (2026-12-19, ``--controls 60 --control-seed 5000 --workers 2``, 634 s with the
+engine runs of the run below cached): all 84 verdict.json identical to the run below but for
+the NRMSE, whose located row is now the RMS over channels of each channel's NRMSE on its
+located cells (pooled over cells of four units it was the accelerometer cells' gain alone;
+bearing_model.diagnosis.pipeline.nrmse_table): held-out located NRMSE gain median 0.59
+instead of 0.31, >= 30 % in 10/14 instead of 7/14 (below: traction_change_1011 0.02,
+ball_diameter_variation_1012 0.04, misalignment_1017 0.24, gravity_1020 0.00, whose "after"
+prediction keeps 52-192 of 1146 changed cells, bearing_model.diagnosis.formerror). New rows:
+C4_nominal, the oracle matched filter along the signature the nominal model predicts for the
+effect at its true size (z_nominal_signature; bearing_model.diagnosis.benchmark): it fails
+for both cage_imbalance cases (z_nominal 1.3 and 1.7 against z_oracle 5.7 and 7.4: the
+truth's form turns the imbalance's signature orthogonal to the nominal's), so locate 16/18
+and top-1 14/18 of the C4_nominal cases. By z_nominal band (C4 cases): < 3.09 0/2 located;
+3.09-6 1/2 located and named; 6-12 5/6 located, 3/6 named; >= 12 10/10 located and named.
+The fresh seeds below, run again the same way (394 s cached): all 54 verdict.json identical
+but for the NRMSE; held-out located NRMSE gain median 0.76, >= 30 % in 9/10; C4_nominal
+fails for cage_imbalance_3001 (z_nominal -0.1) and pocket_wear_3002 (1.6): locate 12/19,
+top-1 11/19; by band: < 3.09 0/2; 3.09-6 0/3; 6-12 2/6 located and named; >= 12 10/10
+located, 9/10 named (land_damping_3008 "unexplained").
+
+Full run before (2026-12-19, same options, on a 2-core AVX-512 machine, from an empty cache in
 1600 s): the engine without any fast-math flags (bearing_model/kernels.py: reassociation made
 compiled and cached kernels round differently on this machine), so every chaotic realisation
 is new; the diagnosis code is that of the run below. locate 16/20 of the C4-detectable
