@@ -178,7 +178,7 @@ def plot_heatmap(loc: Located, path, max_cells: int = 60, title: str = "located 
     fig.colorbar(im, ax=ax, label="-log10 p (clipped at 20)")
     ax.set_title(f"{title} (BH q = {loc.q:g}; outlined = discovery)", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # long cell labels are not clipped
     plt.close(fig)
 
 
