@@ -9,6 +9,20 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
+Third seed set, never run before (2026-12-19, ``--seed 7000 --controls 30 --control-seed 8000
+--workers 2``, 54 cases in 981 s, the nominal runs cached; the code of the run below): locate
+19/21 of the C4-detectable, top-1 14/21, one named wrongly (pocket_wear_7002 as gravity: p
+2.1e-5, held-out null p 0.04, leave-one-point-out gain 1.3; its nominal signature has
+z_nominal 1.5), parameter within 20 % 11/14, interval coverage 12/14, false discoveries 0/30,
+out-of-catalogue "unexplained" 2/2, held-out located NRMSE gain median 0.53 (>= 30 % in 8/14),
+no held-out channel worse by > 5 % in 12/14. C4_nominal: locate 17/18, top-1 14/18. By
+z_nominal band: < 3.09 2/3 located, 0/3 named; 3.09-6 1/1 located, 0/1 named; 6-12 5/6
+located and named; >= 12 11/11 located, 9/11 named (land_damping_7009 "ambiguous" with
+thermal_contraction, Delta BIC 611 against 609; traction_change_7011 "unexplained": its
+leave-one-point-out gain -32.5, calibrated traction.scale at its bound 0.8). gravity_7020 (p
+4.2e-17) fails the held-out null at p 0.12, as gravity_1021 does. Control p-values of the
+signature route: 0/330 below the threshold, 0 below 0.01, 5 below 0.05.
+
 Last full run (2026-12-19, ``--controls 60 --control-seed 5000 --workers 2``, 634 s with the
 engine runs of the run below cached): all 84 verdict.json identical to the run below but for
 the NRMSE, whose located row is now the RMS over channels of each channel's NRMSE on its
