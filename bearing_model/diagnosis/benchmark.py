@@ -54,8 +54,8 @@ and it exceeds 3.09. Where the effect's signature depends on the form within its
 s and T point in different directions and C4 holds while C4_nominal does not. Measured on
 cage_imbalance_1001 (theta 4e-5 m, z_oracle 7.4): the signature at 10000 rpm is reproducible
 (cos(s, s') 0.84-0.94 between the truth and the truth with traction x (1 + 1e-6)), but any
-one form change within the tolerances turns it (cos 0.19-0.89 with the nominal's for strips
-3, the truth's clearances, the truth's traction or rtol 1e-7), and the truth's form as a
+one form change within the tolerances turns it (cos -0.02 to 0.89 with the nominal's, for
+strips 3, the truth's clearances, the truth's traction or rtol 1e-7), and the truth's form as a
 whole makes it orthogonal to the nominal's (cos 0.00 and -0.08): z_nominal_signature 1.7.
 """
 from __future__ import annotations
@@ -77,8 +77,8 @@ from .recording import write_run
 from .simcache import OUTPUT_INTERVAL, STARTUP, sensor_chain, simulate_channels
 from .simcache import first_order_lowpass as _lowpass
 
-__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "matched_filter_z", "run_case", "run_benchmark", "study_point", "case_list",
-           "score_cases", "format_table"]
+__all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "matched_filter_z", "run_case", "run_benchmark",
+           "study_point", "case_list", "score_cases", "format_table"]
 
 #: (rpm, axial N, radial N): 3 speeds x 2 axial loads (chosen where the cage orbit is regular:
 #: at 1500-2000 N the engine's cage motion is chaotic and any perturbation decorrelates it)
