@@ -532,6 +532,20 @@ def test_score_counts_the_nominal_signature_rows_on_the_c4_cases_only():
     assert s["top1_z_nominal_6-12"][:2] == (0, 0)
 
 
+def test_calibration_on_a_bound_is_reported_with_its_value_and_range():
+    """Calibration.at_bounds: traction.scale or the radial clearance on a bound of its range
+    gives one message naming the parameter, its value and the range; inside the range, or a
+    sensor gain on its bound, none."""
+    from bearing_model.diagnosis.compare import RADIAL_BOUNDS, TRACTION_BOUNDS, Calibration
+
+    assert Calibration(traction_scale=0.93, radial_change=0.02, gains={"cage_z": 0.95}).at_bounds() == []
+    (m,) = Calibration(traction_scale=TRACTION_BOUNDS[0]).at_bounds()
+    assert "traction.scale = 0.8 " in m and "[0.8, 1.2]" in m
+    (m,) = Calibration(radial_change=RADIAL_BOUNDS[1]).at_bounds()
+    assert "radial clearance change = 0.1 " in m and "[-0.1, 0.1]" in m
+    assert len(Calibration(traction_scale=TRACTION_BOUNDS[1], radial_change=RADIAL_BOUNDS[0]).at_bounds()) == 2
+
+
 def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibrated_dc():
     """nrmse_table: a gas-drag-like fit that mends the mean friction torque shows in the
     torque's NRMSE; the probes' DC (offset calibrated) is left out, their order cells not."""

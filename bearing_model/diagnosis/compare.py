@@ -319,6 +319,29 @@ class Calibration:
                                                   "traction.scale": TRACTION_BOUNDS,
                                                   "radial_clearance_change": RADIAL_BOUNDS})
 
+    def at_bounds(self, rel_tol: float = 1e-9) -> list[str]:
+        """A message for each calibrated nominal parameter (traction.scale, the radial
+        clearance) that sits on a bound of its stated range.
+
+        There the training points want a value outside the stated uncertainty of the nominal
+        model, and the calibration has absorbed as much of the mismatch as the bound allows
+        (diagnosis.md: calibration must not absorb the effect). On the benchmark's three seed
+        sets traction.scale sat on its lower bound in 0 of 120 controls and in 14 of 72 effect
+        cases (traction change, gas drag, misalignment, race defect). The sensor gains are
+        left out: they sit on their +/- 5 % bounds in most controls too (accelerometer z in
+        103 of 120), pulled there by the model-form error."""
+        items = [("traction.scale", self.traction_scale, self.bounds["traction.scale"],
+                  "a traction change or gas drag (both slow the cage) may be partly absorbed"),
+                 ("radial clearance change", self.radial_change, self.bounds["radial_clearance_change"],
+                  "a clearance effect (thermal contraction) may be partly absorbed")]
+        out = []
+        for name, v, (lo, hi), hint in items:
+            tol = rel_tol * max(abs(lo), abs(hi), 1e-300)
+            if abs(v - lo) <= tol or abs(v - hi) <= tol:
+                out.append(f"calibration: {name} = {v:.6g} sits on its bound (allowed range [{lo:g}, {hi:g}]): "
+                           f"the training points want a value outside it; {hint}")
+        return out
+
     def to_dict(self) -> dict:
         return {"gains": self.gains, "offsets_m": self.offsets, "traction.scale": self.traction_scale,
                 "radial_clearance_change": self.radial_change,

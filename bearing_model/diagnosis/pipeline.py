@@ -109,6 +109,9 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     warns += w2
     choose_roles(points)
     cal = calibrate(points)
+    for w in cal.at_bounds():  # a nominal parameter on its bound: reported, the verdict unchanged
+        warns.append(w)
+        say(w)
     say(f"calibrated on {sum(p.role == 'train' for p in points)} training points: traction.scale "
         f"{cal.traction_scale:.3f}, radial clearance {100 * cal.radial_change:+.1f} %, gains {', '.join(f'{k} {v:.3f}' for k, v in cal.gains.items())}")
     loc = locate(points, cal)
