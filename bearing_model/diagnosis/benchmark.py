@@ -460,10 +460,10 @@ def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False) -> 
 def _progress_line(rec: dict) -> str:
     if "skipped" in rec:
         return f"{rec['name']:28s} skipped: {rec['skipped']}"
-    z = rec.get("z_oracle")
-    zn = rec.get("z_nominal_signature")
+    z, zn = (rec.get(k) for k in ("z_oracle", "z_nominal_signature"))
+    nan = float("nan")
     return (f"{rec['name']:28s} C1-4 {''.join('1' if rec.get(c) else '0' for c in ('C1', 'C2', 'C3', 'C4'))} "
-            f"z_oracle {z if z is not None else float('nan'):6.1f} z_nominal {zn if zn is not None else float('nan'):6.1f} "
+            f"z_oracle {z if z is not None else nan:6.1f} z_nominal {zn if zn is not None else nan:6.1f} "
             f"expected {rec['expected']:24s} got {rec['verdict']:11s} {str(rec.get('named')):24s} "
             f"({rec['time_diagnose_s']:.0f} s)")
 

@@ -54,7 +54,16 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     dimensionless, and unchanged by a change of any channel's unit. (Until 2026-12-19 it was
     ||m - p|| / ||m|| over the located cells pooled, in which the accelerometer cells, of
     order 1 m/s^2, outweighed the probe cells, of order 1e-5 m, by ten decades.)"""
+    # (role, channel) -> [sum (m - b)^2, sum (m - a)^2, sum m^2]: over the channel's scored
+    # cells (acc) and over its located cells only (loc)
     acc: dict = {}
+    loc: dict = {}
+
+    def add(sums, key, terms):
+        d = sums.setdefault(key, [0.0, 0.0, 0.0])
+        for j, x in enumerate(terms):
+            d[j] += x
+
     for p in points:
         m = measured(p)
         b = predict(p, cal)
@@ -63,26 +72,25 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         for i, c in enumerate(p.cells):
             if not sm[i] or (c[2] == "DC" and c[0] in OFFSET_CHANNELS):
                 continue
-            for key in ((p.role, c[0]),) + (((p.role, ("located", c[0])),) if c in located_cells else ()):
-                d = acc.setdefault(key, [0.0, 0.0, 0.0])
-                d[0] += (m[i] - b[i]) ** 2
-                d[1] += (m[i] - a[i]) ** 2
-                d[2] += m[i] ** 2
+            terms = ((m[i] - b[i]) ** 2, (m[i] - a[i]) ** 2, m[i] ** 2)
+            add(acc, (p.role, c[0]), terms)
+            if c in located_cells:
+                add(loc, (p.role, c[0]), terms)
+
+    def row(nb, na):
+        return {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0}
+
     out: dict = {}
-    located: dict = {}
     for (role, ch), (eb, ea, mm) in acc.items():
-        if mm <= 0:
-            continue
-        if isinstance(ch, tuple):  # a channel's located cells: the squared NRMSE, for the mean below
-            located.setdefault(role, []).append((eb / mm, ea / mm))
-            continue
-        nb, na = math.sqrt(eb / mm), math.sqrt(ea / mm)
-        out.setdefault(role, {})[ch] = {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0}
-    for role, sq in located.items():
-        nb = math.sqrt(sum(x[0] for x in sq) / len(sq))
-        na = math.sqrt(sum(x[1] for x in sq) / len(sq))
-        out.setdefault(role, {})["located"] = {"before": nb, "after": na, "gain": 1.0 - na / nb if nb > 0 else 0.0,
-                                               "channels": len(sq)}
+        if mm > 0:
+            out.setdefault(role, {})[ch] = row(math.sqrt(eb / mm), math.sqrt(ea / mm))
+    squared: dict = {}  # role -> the channels' squared NRMSE on their located cells (before, after)
+    for (role, _), (eb, ea, mm) in loc.items():
+        if mm > 0:
+            squared.setdefault(role, []).append((eb / mm, ea / mm))
+    for role, sq in squared.items():
+        r = row(math.sqrt(sum(x[0] for x in sq) / len(sq)), math.sqrt(sum(x[1] for x in sq) / len(sq)))
+        out.setdefault(role, {})["located"] = dict(r, channels=len(sq))
     return out
 
 
