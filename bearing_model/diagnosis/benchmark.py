@@ -180,8 +180,8 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
     the z of the excess over chaos and the nominal-signature z (module doc, ``C4_nominal``;
     None without a catalogue effect ``eid`` or when its nominal run cannot be made).
     ``feats``: per point the features (with, without the effect) of the noise-free truth runs."""
-    from .catalogue import _template_run
-    from .compare import MASKED_CELLS, cell_values, prepare_points
+    from .catalogue import exact_value_change
+    from .compare import MASKED_CELLS, prepare_points
     from .recording import read_recording_set
 
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir, workers=workers)
@@ -194,13 +194,8 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
     mf = []  # (s, T, sigma^2) of every cell: the truth's and the nominal's signature
     for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
-        tv = None
-        if nominal_sig:
-            t = _template_run(p, eid, theta, cache_dir)
-            if t is None:
-                nominal_sig = False
-            else:  # the change of every compared value (magnitude of an order cell, a real value)
-                tv = cell_values(p.nom + t, p.is_order) - cell_values(p.nom, p.is_order)
+        tv = exact_value_change(p, eid, theta, cache_dir) if nominal_sig else None
+        nominal_sig = nominal_sig and tv is not None
         acc = 0.0
         for i, cell in enumerate(p.cells):
             if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:

@@ -220,7 +220,19 @@ def change(p: PointData, eid: str, theta: float) -> np.ndarray:
 def value_change(p: PointData, eid: str, theta: float) -> np.ndarray:
     """Change of every cell's compared value (magnitude of an order cell, value of a real
     cell) by candidate ``eid`` at ``theta`` at point ``p`` (:func:`change`)."""
-    return cell_values(p.nom + change(p, eid, theta), p.is_order) - cell_values(p.nom, p.is_order)
+    return _values_changed(p, change(p, eid, theta))
+
+
+def exact_value_change(p: PointData, eid: str, theta: float, cache_dir=None) -> np.ndarray | None:
+    """As :func:`value_change`, from an engine run at exactly ``theta`` instead of the
+    template ladder; None when that run cannot be made."""
+    t = _template_run(p, eid, theta, cache_dir)
+    return None if t is None else _values_changed(p, t)
+
+
+def _values_changed(p: PointData, t: np.ndarray) -> np.ndarray:
+    """Compared values of ``p.nom + t`` minus those of ``p.nom``."""
+    return cell_values(p.nom + t, p.is_order) - cell_values(p.nom, p.is_order)
 
 
 def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: float | None = None) -> np.ndarray:
