@@ -339,11 +339,13 @@ def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
                                meas_features=measf)
 
 
-def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: bool = True, progress=None):
+def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: bool = True, progress=None,
+                  n: int | None = None):
     """Null replicate ``k`` of every point: the nominal model with the replicate's form-tolerance
     draw (one bearing, the same draw at every point), its sensor nuisances and white noise of
     each recording's stated noise_rms, as :class:`PointData` copies of ``points``; None when
-    an engine run stops. Seeded by ``k``: the engine runs are cached."""
+    an engine run stops. Seeded by ``k``: the engine runs are cached. ``n``: the number of
+    replicates, for the progress message only."""
     from .simcache import STARTUP, simulate_channels
 
     rng = np.random.default_rng([NULL_SEED, k, 1])
@@ -354,7 +356,7 @@ def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: boo
     reps = []
     for p in points:
         if progress:
-            progress(f"  null replicate {k + 1} at {p.label}")
+            progress(f"  null replicate {k + 1}{'' if n is None else f'/{n}'} at {p.label}")
         ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, cache_dir=cache_dir)
         if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
             return None
@@ -405,7 +407,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
         return {e: np.array(v) for e, v in json.loads(f.read_text()).items()}
     out = {e: [] for e in eids}
     for k in range(n):
-        reps = replicate_set(points, k, cache_dir, roll_off, progress)
+        reps = replicate_set(points, k, cache_dir, roll_off, progress, n)
         if reps is None:
             continue
         cal = calibrate(reps)
