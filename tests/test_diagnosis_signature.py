@@ -109,11 +109,13 @@ def test_member_departures_count_once_in_the_covariance():
     assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0
 
 
-def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldout_null: float = 0.0):
+def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldout_null: float = 0.0,
+                loo_null: float = -50.0):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
     ``deltas``, a null of mean ``null_mean`` for all, held-out / left-out gains ``gains`` (one
-    value for both or a pair), and
-    the null replicates' held-out gains spread about ``heldout_null`` (sd 3)."""
+    value for both or a pair; the leave-one-point-out gain is that of the two training points),
+    the null replicates' held-out gains spread about ``heldout_null`` and their
+    leave-one-point-out gains about ``loo_null`` (sd 3 each)."""
     from bearing_model.diagnosis import catalogue
 
     class P:  # only what the route reads besides the replaced functions
@@ -146,6 +148,10 @@ def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldou
 
         def gains(self, eid, theta):
             return heldout_null + 3.0 * np.random.default_rng(5).standard_normal(24)
+
+        def loo_gains(self, eid, thetas):
+            assert len(thetas) == 2  # one fold estimate per training point
+            return loo_null + 3.0 * np.random.default_rng(6).standard_normal(24)
 
     monkeypatch.setattr(S, "HeldoutNull", HeldoutNull)
     return S.signature_route(points, Calibration())
@@ -180,6 +186,18 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
     assert v.verdict == "unexplained"
     f = next(f for f in v.fits if f.id == "gravity")
     assert f.heldout_gain > 0 and f.heldout_p == 1.0 and not f.passes
+    # the leave-one-point-out gain is judged the same way: a loss that no null replicate's
+    # folds reach validates, a gain they reach as often does not
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, -2.0)}, heldout_null=-50.0,
+                          loo_null=-60.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert v.verdict == "named" and f.loo_gain < 0 and f.loo_p == pytest.approx(1 / 25) and f.passes
+    assert f"leave-one-point-out gain {f.loo_gain:.1f} (null p 0.04 < 0.1)" in v.reason
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 2.0)}, heldout_null=-50.0,
+                          loo_null=20.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert v.verdict == "unexplained" and f.loo_gain > 0 and f.loo_p == 1.0 and not f.passes
+    assert f.to_dict()["loo_null_p"] == 1.0
     # the p-value: (1 + #{G_k >= G}) / (1 + n)
     assert S.heldout_pvalue(0.0, np.array([-1.0, -2.0, 1.0, 3.0])) == pytest.approx(3 / 5)
     assert S.heldout_pvalue(0.0, np.array([])) is None

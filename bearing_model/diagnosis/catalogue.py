@@ -446,13 +446,16 @@ class Fit:
     #: (:func:`.signature.heldout_pvalue`) and its level; None: not tested
     heldout_p: float | None = None
     heldout_threshold: float | None = None
+    #: signature route: the same for the leave-one-point-out gain at the fold estimates
+    #: (:meth:`.signature.HeldoutNull.loo_gains`); None: not tested (then loo_gain > 0 decides)
+    loo_p: float | None = None
 
     @property
     def passes(self) -> bool:
         if self.route == "signature":
             return (self.signature_p is not None and self.signature_p < self.signature_threshold
                     and self.heldout_p is not None and self.heldout_p < self.heldout_threshold
-                    and self.loo_gain > 0.0)
+                    and (self.loo_gain > 0.0 if self.loo_p is None else self.loo_p < self.heldout_threshold))
         return self.delta_bic >= STRONG_BIC and self.loo_gain > 0.0 and self.located_gain >= LOCATED_GAIN_MIN
 
     def to_dict(self) -> dict:
@@ -467,7 +470,8 @@ class Fit:
                 "passes": bool(self.passes), "route": self.route,
                 **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold),
                     "heldout_null_p": None if self.heldout_p is None else float(self.heldout_p),
-                    "heldout_threshold_p": self.heldout_threshold}
+                    "heldout_threshold_p": self.heldout_threshold,
+                    "loo_null_p": None if self.loo_p is None else float(self.loo_p)}
                    if self.route == "signature" else {}),
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}

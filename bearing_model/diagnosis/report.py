@@ -192,10 +192,11 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               "of a scaled chi^2 fitted to the replicates by moments: below about 1e-4 they are an "
               "extrapolation, good for ranking, not as probabilities.", "",
               "The held-out gain of a candidate below the threshold is compared with the same gain on the "
-              f"null replicates' held-out points (its bootstrap p must be below {HELDOUT_ALPHA:g}): a fit "
-              "changes the chi^2 of points it was not fitted on even without an effect.", "",
-              "| id | GLS Delta | null mean | null sd | p | held-out gain | its null p | LOO gain | passes |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              f"null replicates' held-out points (its bootstrap p must be below {HELDOUT_ALPHA:g}), and its "
+              "leave-one-point-out (LOO) gain with the replicates' at the same fold estimates (the same "
+              "level): a fit changes the chi^2 of points it was not fitted on even without an effect.", "",
+              "| id | GLS Delta | null mean | null sd | p | held-out gain | its null p | LOO gain | its null p | passes |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
         for f in res["candidates"]:
             if f.get("route") != "signature":
                 continue
@@ -204,6 +205,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                      f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | "
                      f"{'-' if f.get('heldout_null_p') is None else format(f['heldout_null_p'], '.2g')} | "
                      f"{f['loo_chi2_gain']:.1f} | "
+                     f"{'-' if f.get('loo_null_p') is None else format(f['loo_null_p'], '.2g')} | "
                      f"{f['passes']} |")
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "

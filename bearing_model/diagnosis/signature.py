@@ -467,6 +467,16 @@ def signature_pvalues(tests: list, nulls: dict) -> dict:
 # The held-out test compares the gain with the same gain on the null
 # replicates' held-out points (their own calibration and overdispersion), the recordings
 # of "model + noise + form error" that calibrate the route's p-value.
+#
+# The leave-one-point-out gain has the same spread and was judged by "> 0" until
+# 2026-12-19: it is now compared the same way, with the replicates' gains at the recording's
+# own fold estimates, each left-out training point scored at the estimate fitted without it
+# (:meth:`HeldoutNull.loo_gains`). Measured on the 15 benchmark recordings (of three seed
+# sets; no control among them) whose signature route had a candidate below its p threshold:
+# the one case named wrongly, pocket_wear_7002 (gravity, LOO gain +1.3 that 3 of 24
+# replicates reach, null p 0.16), becomes "unexplained"; the 9 named correctly stay named
+# (LOO null p 0.04 in all); the 5 "unexplained" stay so. It costs about 0.5 s per candidate
+# below the threshold (the replicates are already built for the held-out test).
 
 HELDOUT_ALPHA = 0.1  #: level of the held-out test of a significant candidate (one-sided)
 
@@ -488,7 +498,7 @@ class HeldoutNull:
         train = [q for q in reps if q.role == "train"]
         held = [q for q in reps if q.role == "heldout"]
         if held and train:
-            self._sets.append((held, cal, _phi(train, cal, self.roll_off)))
+            self._sets.append((train, held, cal, _phi(train, cal, self.roll_off)))
 
     def _replicates(self) -> list:
         from .compare import calibrate
@@ -504,7 +514,14 @@ class HeldoutNull:
     def gains(self, eid: str, theta: float) -> np.ndarray:
         """Held-out gain Q(r) - Q(r - T(theta)) over phi on each replicate."""
         return np.array([point_gain(held, cal, eid, theta, self.roll_off) / phi
-                         for held, cal, phi in self._replicates()])
+                         for _, held, cal, phi in self._replicates()])
+
+    def loo_gains(self, eid: str, thetas: list) -> np.ndarray:
+        """Leave-one-point-out gain of each replicate at the recording's fold estimates:
+        sum over training point i of Q(r_i) - Q(r_i - T(thetas[i])), over phi (``thetas`` in
+        the order of the training points)."""
+        return np.array([sum(point_gain([q], cal, eid, th, self.roll_off) for q, th in zip(train, thetas)) / phi
+                         for train, _, cal, phi in self._replicates()])
 
 
 def heldout_pvalue(observed: float, null_gains: np.ndarray) -> float | None:
@@ -532,7 +549,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
     (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) more than it
     improves the null replicates' held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the
-    leave-one-training-point-out fits improve the left-out points. A candidate below the
+    leave-one-training-point-out fits improve the left-out points more than the same fold
+    estimates improve the null replicates' (the same level). A candidate below the
     p threshold whose fits do not validate still locates a mismatch: with no candidate
     passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
     :class:`.catalogue.Verdict` "named" / "ambiguous" / "unexplained" / "none" whose fits
@@ -572,6 +590,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         hg = point_gain(held, cal, g.id, g.theta) / g.phi
         hp = None
         loo = 0.0
+        lp = None
         if pval < thr and held:
             say(f"signature route: held-out test of {g.id} on the null replicates")
             hp = heldout_pvalue(hg, hnull.gains(g.id, g.theta))
@@ -583,9 +602,11 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                 loo += point_gain([p_out], cal, g.id, g2.theta) / g.phi
             # as the cell route: the profile interval widened by the jackknife spread
             interval = jackknife_widen(interval, g.theta, th_loo, effect(g.id).bounds)
+            if held:
+                lp = heldout_pvalue(loo, hnull.loo_gains(g.id, th_loo))
         f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
                 float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
-                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA)
+                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA, loo_p=lp)
         fits.append(f)
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
@@ -616,7 +637,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                    + ", ".join(f"{f.id} (p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
                    + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
                    + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}{_hp(f)}, leave-one-point-out "
-                               f"gain {f.loo_gain:.1f}" for f in significant) + ")")
+                               f"gain {f.loo_gain:.1f}{_hp(f, 'loo_p')}" for f in significant) + ")")
             if not held:
                 why += "; with fewer than 4 operating points no point is held out"
             return Verdict("unexplained", None, fits, why), cells_of(significant), dict(info, reason=why)
@@ -632,7 +653,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     located = cells_of([best] + tied)
     why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
            f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}{_hp(best)}, "
-           f"leave-one-point-out gain {best.loo_gain:.1f}")
+           f"leave-one-point-out gain {best.loo_gain:.1f}{_hp(best, 'loo_p')}")
     if tied:
         why += f"; tied within {SIGNATURE_MARGIN:g} decade: {', '.join(f'{t.id} p {t.signature_p:.2g}' for t in tied)}"
     info = dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
@@ -642,8 +663,10 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     return Verdict("named", best.id, fits, why), located, info
 
 
-def _hp(f) -> str:
-    """' (null p 0.04 < 0.1)' for a fit's held-out test, '' when it was not run."""
-    if f.heldout_p is None:
+def _hp(f, which: str = "heldout_p") -> str:
+    """' (null p 0.04 < 0.1)' for a fit's held-out (``which`` "heldout_p") or leave-one-point-out
+    ("loo_p") test against the null replicates, '' when it was not run."""
+    p = getattr(f, which)
+    if p is None:
         return ""
-    return f" (null p {f.heldout_p:.2g} {'<' if f.heldout_p < f.heldout_threshold else '>='} {f.heldout_threshold:g})"
+    return f" (null p {p:.2g} {'<' if p < f.heldout_threshold else '>='} {f.heldout_threshold:g})"
