@@ -9,6 +9,23 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
+Fourth seed set, never run before (2026-12-20, ``--seed 9000 --controls 30 --control-seed
+10000 --workers 2``, 54 cases in 1803 s, part of the engine runs cached; the code before the
+leave-one-point-out null of bearing_model.diagnosis.signature, whose three verdicts on this
+set's whole-signature route, rerun at that code, are unchanged): locate 16/22 (all 22 effect
+cases in the catalogue are C4-detectable), top-1 15/22, none named wrongly, parameter within
+20 % 13/15, interval coverage 12/15, false discoveries 0/30, out-of-catalogue "unexplained"
+1/2 (outside_9023 "none"), held-out located NRMSE gain median 0.54 (>= 30 % in 11/15), no
+held-out channel worse by > 5 % in 14/15. C4_nominal: locate 16/18, top-1 15/18. By
+z_nominal band: < 3.09 0/4; 3.09-6 1/2 located, 0/2 named; 6-12 5/6 located and named; >= 12
+10/10 located and named. Control p-values of the signature route: 0/330 below the threshold,
+0 below 0.01, 5 below 0.05.
+
+With that leave-one-point-out null the third set's pocket_wear_7002 (below) is answered
+"unexplained" instead of gravity (gravity's leave-one-point-out gain 1.3 is reached by 3 of
+the 24 null replicates, p 0.16); no other verdict of the four sets moves (the 15 recordings
+of the first and third sets whose whole-signature route reaches that test, rerun).
+
 Third seed set, never run before (2026-12-19, ``--seed 7000 --controls 30 --control-seed 8000
 --workers 2``, 54 cases in 981 s, the nominal runs cached; the code of the run below): locate
 19/21 of the C4-detectable, top-1 14/21, one named wrongly (pocket_wear_7002 as gravity: p
