@@ -488,6 +488,25 @@ def test_score_counts_the_signature_p_values_of_the_controls():
     assert s["ctrl_sig_p_expected_below_thr"] == pytest.approx(7 * 0.01 / 11)
 
 
+def test_score_counts_the_correction_of_out_of_catalogue_cases_answered_unexplained():
+    """outside_corr_*: the held-out located gain of the fitted correction, over the
+    out-of-catalogue cases answered "unexplained" only; >= 30 % counts only with no held-out
+    channel more than 5 % worse."""
+    from bearing_model.diagnosis.benchmark import score_cases
+
+    def out(verdict, gain, worst):
+        return {"name": "o", "effect": "out_of_catalogue", "expected": "unexplained", "verdict": verdict,
+                "named": None, "false_discovery": False, "C1": True, "C2": False, "C3": False, "C4": True,
+                "heldout_nrmse": {"gain_located": gain, "worst_channel_change": worst}}
+
+    rows = [out("unexplained", 0.4, 0.0), out("unexplained", 0.35, -0.06), out("unexplained", -0.2, -0.01),
+            out("none", 0.9, 0.0)]
+    s = score_cases(rows)
+    assert s["outside_corr_ge_30pct_ok"][:2] == (1, 3)
+    assert s["outside_corr_worse"][:2] == (1, 3)
+    assert s["outside_corr_gain_median"] == pytest.approx(0.35)
+
+
 def test_matched_filter_z_is_bounded_by_the_oracle_and_reaches_it_along_the_true_signature():
     """matched_filter_z (the nominal-signature oracle): Cauchy-Schwarz bound sqrt(sum s^2/var),
     reached by any positive multiple of s; 0 along an orthogonal template or a zero one; the

@@ -568,6 +568,8 @@ def _score(rec, v) -> dict:
             lo, hi = v["parameter"]["interval"]
             out["param_covered"] = lo <= rec["theta"] <= hi
         out["heldout_nrmse"] = v.get("nrmse", {})
+    if rec["effect"] == "out_of_catalogue":  # the fitted correction's held-out NRMSE
+        out["heldout_nrmse"] = v.get("nrmse", {})
     out["false_discovery"] = rec["effect"] is None and got != "none"
     sr = v.get("signature_route")
     if sr:  # the whole-signature route ran: its p-values, for the calibration check on controls
@@ -627,6 +629,16 @@ def score_cases(rows: list) -> dict:
     s["false_discoveries_controls"] = (k, len(ctrl), wilson(k, len(ctrl)))
     k = sum(r["verdict"] == "unexplained" for r in outc)
     s["out_of_catalogue_unexplained"] = (k, len(outc), wilson(k, len(outc)))
+    # the fitted correction of an out-of-catalogue effect answered "unexplained" (its located
+    # cells' held-out NRMSE gain; the issue's fit criterion)
+    unex = [r["heldout_nrmse"] for r in outc if r["verdict"] == "unexplained" and r.get("heldout_nrmse")]
+    og = [(n.get("gain_located"), n.get("worst_channel_change")) for n in unex]
+    og = [(g, w) for g, w in og if g is not None]
+    s["outside_corr_gain_median"] = float(np.median([g for g, _ in og])) if og else math.nan
+    k = sum(g >= 0.30 and (w is None or w >= -0.05) for g, w in og)
+    s["outside_corr_ge_30pct_ok"] = (k, len(og), wilson(k, len(og)))
+    k = sum(g < 0.0 for g, _ in og)
+    s["outside_corr_worse"] = (k, len(og), wilson(k, len(og)))
     nd = [r for r in eff if not r.get("C4")]
     k = sum(r["verdict"] == "none" for r in nd)
     s["undetectable_answered_none"] = (k, len(nd), wilson(k, len(nd)))
