@@ -236,6 +236,29 @@ def test_benjamini_hochberg():
     assert not benjamini_hochberg(np.linspace(0.2, 1.0, 50), 0.05).any()
 
 
+def test_shared_support_is_chosen_by_all_cells_together():
+    """Three cells of four points each follow the same law y = a_c x^2 with their own a_c; on
+    its own the noisiest cell's four points are predicted best by a constant (it holds a
+    large alternating error), together the cells choose x^2, and every cell keeps its own
+    coefficient. Residuals that predict nothing out of sample give the empty support."""
+    from bearing_model.diagnosis.discrepancy import shared_support_loo
+
+    x = np.array([1.0, 1.2, 1.5, 2.0])
+    X = np.column_stack([np.ones(4), x, x * x])
+    a = [1.0, -2.0, 3.0]
+    blocks = [(X, ac * x * x, np.ones(4)) for ac in a[:2]]
+    noisy = (X, 0.3 * x * x + np.array([0.5, -0.5, 0.5, -0.5]), np.ones(4))
+    sup1, _, _, _ = shared_support_loo([noisy], 1)
+    assert sup1 != (2,)
+    sup, xis, loo, loo0 = shared_support_loo(blocks + [noisy], 1)
+    assert sup == (2,)
+    np.testing.assert_allclose([xi[2] for xi in xis[:2]], a[:2], rtol=1e-12)
+    assert np.count_nonzero(xis[2]) == 1 and loo < loo0
+    flip = (X, np.array([1.0, -1.0, 1.0, -1.0]), np.ones(4))
+    sup, xis, loo, loo0 = shared_support_loo([flip, flip], 1)
+    assert sup == () and loo == loo0 and not np.any(xis)
+
+
 def test_best_subset_recovers_sparse_terms_and_declines_to_interpolate():
     """Noise-free data of two library terms: the cross-validated support is exactly those
     two (a superset predicts as well and loses the tie). Four points of a pure offset plus a
@@ -315,6 +338,30 @@ def test_end_to_end_control_is_none(tmp_path, cache):
     sr = v["signature_route"]
     assert sr is not None and sr["replicates"] >= 20
     assert all(p >= sr["threshold_p"] for p in sr["p"].values())
+
+
+def test_end_to_end_out_of_catalogue_gets_a_shared_correction_labelled_as_fitted(tmp_path, cache):
+    """An effect outside the catalogue (outer-raceway waviness of order 2 Z + 3) is answered
+    "unexplained" with its located cells; the correction is labelled as not a named effect,
+    uses one library term shared by every corrected cell, fits the training points better
+    than no correction (its cross-validation error is below the uncorrected one) and lowers
+    the training points' located NRMSE."""
+    from bearing_model.diagnosis import diagnose
+    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+
+    rec = generate_case(CaseSpec("outside", 15, "out_of_catalogue", 0.6e-6, OPS4), tmp_path / "rec",
+                        cache_dir=cache, workers=2)
+    assert rec["C4"]
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
+    assert v["verdict"] == "unexplained" and v["effect"] is None and v["located"]
+    d = v["discrepancy"]
+    assert d["label"] == "fitted correction term, not a named physical effect"
+    assert len(d["support"]) == 1 and d["loo_weighted_sse"] < d["loo_weighted_sse_uncorrected"]
+    for t in d["terms"]:
+        used = {k for k, c in t["coefficients"].items() if c != 0.0}
+        assert used <= set(d["support"])
+    tr = v["nrmse"]["per_role"]["train"]["located"]
+    assert tr["after"] < tr["before"]
 
 
 def test_concealment_c3_masks_in_the_strongest_channel_and_c2_main_ratio():

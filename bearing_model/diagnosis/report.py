@@ -231,10 +231,13 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         d = res["discrepancy"]
         L += ["", "## Fitted correction term (not a named physical effect)", "",
               f"Solver: {d['solver']}; library: {', '.join(d['library'])}.", ""]
-        L += ["Each cell's support is chosen by leave-one-training-point-out cross-validation; the figures are "
-              "the noise-weighted squared errors of predicting each training point from the others, with the "
-              "term and without any correction. The held-out rows of the NRMSE table below show whether it "
-              "carries to the points it was not fitted on.", ""]
+        sup = ", ".join(d.get("support") or []) or "none (no term predicts a left-out training point better than no correction)"
+        L += [f"One scaling law shared by the located cells, each cell with its own coefficient: {sup}. It is "
+              "chosen by leave-one-training-point-out cross-validation summed over the cells (noise-weighted "
+              f"squared error {d.get('loo_weighted_sse', float('nan')):.3g}; without any correction "
+              f"{d.get('loo_weighted_sse_uncorrected', float('nan')):.3g}); per cell below, the same figures. "
+              "|c_nom| is the cell's calibrated nominal amplitude at the point. The held-out rows of the NRMSE "
+              "table below show whether it carries to the points it was not fitted on.", ""]
         for tt in d["terms"]:
             L.append(f"- {tt['expression']} (cross-validation {tt['loo_weighted_sse']:.3g}; uncorrected "
                      f"{tt['loo_weighted_sse_uncorrected']:.3g})")
