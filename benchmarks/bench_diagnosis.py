@@ -9,6 +9,16 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
+Correction of an unexplained residual (2026-12-20, bearing_model.diagnosis.discrepancy; new
+rows outside_corr_*): out-of-catalogue cases alone (``CaseSpec(f"outside_{s}", s,
+"out_of_catalogue", 0.6e-6)``, a script over run_benchmark), 12 fresh seeds 30000-30011 run
+once the shared relative term was chosen: all 12 answered "unexplained", held-out located
+NRMSE gain median 0.20, >= 30 % with no channel more than 5 % worse in 5/12, worse in 0/12
+(the per-cell fits before: median -0.12, 0/12, worse in 11/12). Seen while choosing (the 7
+unexplained of the four seed sets and 11 of seeds 20000-20011): median 0.29, 8/18, worse in
+4/18. Verdicts do not depend on the correction (it is fitted after the verdict), so the
+four sets' other scores stand.
+
 Fourth seed set, never run before (2026-12-20, ``--seed 9000 --controls 30 --control-seed
 10000 --workers 2``, 54 cases in 1803 s, part of the engine runs cached; the code before the
 leave-one-point-out null of bearing_model.diagnosis.signature, whose three verdicts on this
