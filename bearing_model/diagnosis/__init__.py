@@ -27,9 +27,11 @@ module              responsibility
 ``formerror``       the named parameter's interval widened by its dependence on the model's
                     form (refits with every form-ensemble member's template), and the
                     'after' prediction kept to the cell changes the members agree on
-``discrepancy``     unexplained residual: best-subset regression on a physics-shaped library
-                    of the synchronously averaged residual, the support chosen by leave-one-
-                    point-out cross-validation (a fitted term, not a named effect)
+``discrepancy``     unexplained residual: group best-subset regression of the synchronously
+                    averaged residual of the located cells on a physics-shaped library (speed
+                    and load terms in proportion to the cell's nominal amplitude), one support
+                    shared by the cells, chosen by leave-one-point-out cross-validation (a
+                    fitted term, not a named effect)
 ``report``          ``report.md`` + PNG figures; ``verdict.json``
 ``pipeline``        :func:`diagnose` (``bearing-sim diagnose <folder> --out <dir>``)
 ``benchmark``       concealed-effect cases from seeds, C1-C4 checks, blind scores, table
