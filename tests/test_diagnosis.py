@@ -366,6 +366,38 @@ def test_end_to_end_out_of_catalogue_gets_a_shared_correction_labelled_as_fitted
     assert tr["after"] < tr["before"]
 
 
+def test_truth_is_drawn_again_when_the_effect_closes_the_cage_guide_clearance_cold():
+    """thermal_contraction at 8e-5 1/K closes the cage-guide clearance at -175 C for a truth
+    drawn near 0.9 x its 0.4 mm: seed 11005's first draw (the case that failed in the study
+    runner on 2026-12-20, guide clearance -20 um). The truth is drawn again until it runs; a
+    valid first draw is kept as it was; an effect that closes it for every draw is a
+    CaseFailed that names the clearance."""
+    from bearing_model.diagnosis.benchmark import CaseFailed, runnable_truth, truth_spec
+    from bearing_model.thermal import at_operating_temperature
+
+    def contracted(s, th):
+        return s.replace(**{"materials.cage.expansion_coefficient": s.materials.cage.expansion_coefficient + th})
+
+    first = truth_spec(np.random.default_rng(11005))
+    with pytest.raises(ValueError, match="cage.guide_clearance"):
+        at_operating_temperature(contracted(first, 8e-5))
+    base, truth, k = runnable_truth(np.random.default_rng(11005), "thermal_contraction", 8e-5)
+    assert k >= 1 and base != first
+    assert truth == contracted(base, 8e-5)
+    assert at_operating_temperature(truth).cage.guide_clearance > 0.0
+    # closed form of the cold clearance (thermal.py: every length scales by 1 + alpha dT)
+    g, c, m = base.geometry, base.cage, base.materials
+    dT = base.environment.temperature - 293.15
+    gap = ((g.inner_land_diameter + c.guide_clearance) * (1 + (m.cage.expansion_coefficient + 8e-5) * dT)
+           - g.inner_land_diameter * (1 + m.rings.expansion_coefficient * dT))
+    assert at_operating_temperature(truth).cage.guide_clearance == pytest.approx(gap, rel=1e-9)
+    # seed 1005 (the standard set's case) ran at its first draw: unchanged
+    b0, _, k0 = runnable_truth(np.random.default_rng(1005), "thermal_contraction", 8e-5)
+    assert k0 == 0 and b0 == truth_spec(np.random.default_rng(1005))
+    with pytest.raises(CaseFailed, match="guide_clearance"):
+        runnable_truth(np.random.default_rng(1), "thermal_contraction", 1.5e-4, "tc")
+
+
 def test_concealment_c3_masks_in_the_strongest_channel_and_c2_main_ratio():
     """C3 (diagnosis.md): a known nuisance larger than the effect in its strongest channel.
     The strongest channel is the largest effect over the base noise (cage probes 0.2 um,

@@ -70,6 +70,7 @@ import numpy as np
 
 from ..parameters import BearingSpec, OperatingPoint, rad_s_to_rpm
 from ..simulate import SimulationSettings
+from ..thermal import at_operating_temperature
 from .catalogue import EFFECT_IDS, effect
 from .compare import MAX_WINDOW
 from .features import extract_features
@@ -78,7 +79,7 @@ from .simcache import OUTPUT_INTERVAL, STARTUP, sensor_chain, simulate_channels
 from .simcache import first_order_lowpass as _lowpass
 
 __all__ = ["DEFAULT_OPS", "SEVERITIES", "CaseSpec", "generate_case", "matched_filter_z", "run_case", "run_benchmark",
-           "study_point", "case_list", "score_cases", "format_table"]
+           "runnable_truth", "study_point", "case_list", "score_cases", "format_table"]
 
 #: (rpm, axial N, radial N): 3 speeds x 2 axial loads (chosen where the cage orbit is regular:
 #: at 1500-2000 N the engine's cage motion is chaotic and any perturbation decorrelates it)
@@ -154,6 +155,36 @@ def truth_spec(rng: np.random.Generator) -> BearingSpec:
         "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(0.9, 1.1),
         "traction.scale": rng.uniform(0.85, 1.15),
     })
+
+
+#: draws of the truth's manufacturing tolerances allowed before a case is given up
+MAX_TRUTH_DRAWS = 20
+
+
+def runnable_truth(rng: np.random.Generator, eid, theta, name: str = "case") -> tuple:
+    """``(base, truth, redraws)``: the truth bearing without and with the hidden effect, its
+    tolerances (:func:`truth_spec`) drawn again until both are valid at the operating
+    temperature.
+
+    A contraction of the cage (``thermal_contraction`` at 8e-5 1/K, say) can close the
+    diametral cage-guide clearance at -175 C: at the nominal 0.4 mm it leaves 6 um, and a
+    truth drawn at 0.9 x nominal would have a negative one (a cage seized on the inner-ring
+    land, which no recording is taken of and the engine rejects). Such a draw is replaced by
+    the next; a case whose first draw is valid is unchanged (the same random stream). Raises
+    :class:`CaseFailed` with the engine's message when ``MAX_TRUTH_DRAWS`` draws fail."""
+    err = None
+    for k in range(MAX_TRUTH_DRAWS):
+        base = truth_spec(rng)
+        truth = _apply_effect(base, eid, theta)
+        try:
+            at_operating_temperature(base)
+            at_operating_temperature(truth)
+        except ValueError as e:  # a clearance or dimension leaves its valid range when cold
+            err = e
+            continue
+        return base, truth, k
+    raise CaseFailed(f"{name}: the effect {eid} at theta {theta:g} leaves no valid truth bearing in "
+                     f"{MAX_TRUTH_DRAWS} draws of its tolerances at the operating temperature: {err}")
 
 
 def _apply_effect(spec: BearingSpec, eid, theta):
@@ -243,8 +274,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     folder.mkdir(parents=True, exist_ok=True)
     for old in list(folder.glob("*.csv")) + list(folder.glob("*.json")):
         old.unlink()
-    base = truth_spec(rng)
-    truth = _apply_effect(base, case.effect, case.theta)
+    base, truth, redraws = runnable_truth(rng, case.effect, case.theta, case.name)
     sens_gain = {ch: 1.0 + 0.02 * rng.standard_normal() for ch in GAIN_ERR}
     offs = {"cage_y": 20e-6 * rng.standard_normal(), "cage_z": 20e-6 * rng.standard_normal()}
     run_amp = rng.uniform(0.3e-6, 0.8e-6)
@@ -266,7 +296,10 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     for rpm, fa, op in ops:
         if progress:
             progress(f"{case.name}: truth at {rpm} rpm / {fa} N")
-        r = {name: simulate_channels(spec, op, window, STARTUP, st, cache_dir) for name, (spec, st) in which.items()}
+        try:
+            r = {name: simulate_channels(spec, op, window, STARTUP, st, cache_dir) for name, (spec, st) in which.items()}
+        except ValueError as e:  # a parameter the engine refuses: this case is lost, not the benchmark
+            raise CaseFailed(f"{case.name}: an engine run at {rpm} rpm / {fa} N was refused: {e}") from e
         for name, run in r.items():
             if run["_status"] != "ok" or run["t"].size != r["nominal"]["t"].size:
                 raise CaseFailed(f"{case.name}: the {name} run at {rpm} rpm / {fa} N stopped: {run['_status']}")
@@ -318,6 +351,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
            "truth": {"traction.scale": base.traction.scale, "cage.pocket_clearance": base.cage.pocket_clearance,
                      "cage.guide_clearance": base.cage.guide_clearance,
                      "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3},
+           "truth_redraws": redraws,
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
     c1, c1_raw, c2, c2_raw, c3, c3_raw, zor = True, True, True, True, False, False, 0.0
     c2_ratio = []
