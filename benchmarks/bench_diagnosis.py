@@ -9,6 +9,19 @@ catalogue. Each case records C1-C4 (diagnosis.md) in ``<out>/<case>_truth.json``
 diagnosis runs blind on the recording folder. Engine runs are cached (``--cache``), so the
 nominal model, its form ensemble and the candidate templates are computed once.
 
+Fifth seed set, never run before and run once (2026-12-20, ``--seed 11000 --controls 30
+--control-seed 12000 --workers 2``, 54 cases in 670 s from an empty cache but for the standard
+set's runs, at the current code): locate 17/21 of the C4-detectable, top-1 16/21, none named
+wrongly, parameter within 20 % 13/16, interval coverage 12/16, false discoveries 0/30,
+out-of-catalogue "unexplained" 2/2 (correction: held-out located gain median 0.34, >= 30 % in
+2/2), held-out located NRMSE gain median 0.60 (>= 30 % in 12/16), no held-out channel worse by
+> 5 % in 14/16. C4_nominal: locate 17/18, top-1 16/18. By z_nominal band: < 3.09 0/3; 3.09-6
+0/1; 6-12 5/5 located, 4/5 named (gravity_11020 "unexplained"); >= 12 12/12 located and named.
+thermal_contraction_11005 failed at first (its truth's cage-guide clearance closed at -175 C,
+benchmark.runnable_truth now draws the tolerances again) and was run alone after the fix
+(3 redraws, named, -20 %); the figures include it. Over the five sets: located 80/105, named
+70/105, none wrongly; false discoveries 0/180.
+
 Correction of an unexplained residual (2026-12-20, bearing_model.diagnosis.discrepancy; new
 rows outside_corr_*): out-of-catalogue cases alone (``CaseSpec(f"outside_{s}", s,
 "out_of_catalogue", 0.6e-6)``, a script over run_benchmark), 12 fresh seeds 30000-30011 run
