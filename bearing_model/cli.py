@@ -434,6 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
     dg.add_argument("--no-progress", action="store_true", help="no progress output")
     dg.add_argument("--workers", type=int, default=None,
                     help="processes for the engine runs (default: one per core; the verdict does not depend on it)")
+    dg.add_argument("--cache", default=None, metavar="DIR",
+                    help="engine-run cache folder, shared by recording sets at the same operating points "
+                         "(default: $BEARING_DIAGNOSIS_CACHE or ~/.cache/bearing_model/diagnosis)")
     dg.set_defaults(func=_cmd_diagnose)
     return p
 
@@ -448,7 +451,9 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
         raise CliError(f"--workers: {workers} is not allowed; expected an integer >= 1")
-    verdict = diagnose(args.folder, args.out, progress=not args.no_progress, workers=workers)
+    if args.cache is not None and Path(args.cache).exists() and not Path(args.cache).is_dir():
+        raise CliError(f"--cache: {args.cache} is a file; expected a folder (created if missing)")
+    verdict = diagnose(args.folder, args.out, progress=not args.no_progress, workers=workers, cache_dir=args.cache)
     print(json.dumps({k: verdict.get(k) for k in ("verdict", "effect")}, indent=1))
     return 0
 

@@ -100,3 +100,26 @@ def test_traction_table_csv_and_out(tmp_path, capsys):
     bad.write_text("load_N,sliding_speed_m_s,traction_coefficient\n-5,0.1,0.02\n")
     assert main(["traction", "--csv", str(bad)]) == 2
     assert "load_N" in capsys.readouterr().err
+
+
+def test_diagnose_passes_its_cache_folder_and_refuses_a_file(tmp_path, capsys, monkeypatch):
+    """``bearing-sim diagnose --cache DIR`` hands DIR to the diagnosis as its engine-run cache
+    (without it, None: the diagnosis's own default); a file given as the cache is exit 2."""
+    import bearing_model.diagnosis as D
+
+    seen = []
+
+    def fake(folder, out, progress=True, workers=None, cache_dir=None, **kw):
+        seen.append(cache_dir)
+        return {"verdict": "none", "effect": None}
+
+    monkeypatch.setattr(D, "diagnose", fake)
+    assert main(["diagnose", str(tmp_path), "--out", str(tmp_path / "o"), "--workers", "1",
+                 "--cache", str(tmp_path / "c")]) == 0
+    assert main(["diagnose", str(tmp_path), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    assert seen == [str(tmp_path / "c"), None]
+    assert json.loads(capsys.readouterr().out.split("\n}")[0] + "}") == {"verdict": "none", "effect": None}
+    (tmp_path / "f").write_text("x")
+    assert main(["diagnose", str(tmp_path), "--cache", str(tmp_path / "f"), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--cache" in err and "is a file" in err and len(seen) == 2
