@@ -126,6 +126,40 @@ def test_form_allowance_widens_each_end_in_quadrature_in_log():
     assert d["log_sd"] == pytest.approx(L) and d["member_relative_shifts"] == shifts
 
 
+def test_interval_ends_where_no_form_members_bearing_is_valid_cold():
+    """thermal_contraction: the cage's contraction closes the cage-guide clearance at -175 C.
+    Closed form (thermal.py, lengths x (1 + alpha dT)): the clearance is 0 at
+    theta* = c_hot(0) / ((L + c) |dT|), L the inner land diameter, c the guide clearance.
+    The edge is bisected to it; the interval's upper end moves to the widest form member's
+    edge (guide +10 %), with a note; an effect without such a limit keeps its interval."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis.formerror import admissible_edge, clip_to_admissible
+
+    def theta_star(s):
+        g, c, m = s.geometry, s.cage, s.materials
+        dT = s.environment.temperature - 293.15
+        hot0 = ((g.inner_land_diameter + c.guide_clearance) * (1 + m.cage.expansion_coefficient * dT)
+                - g.inner_land_diameter * (1 + m.rings.expansion_coefficient * dT))
+        return hot0 / ((g.inner_land_diameter + c.guide_clearance) * -dT)
+
+    s = BearingSpec()
+    assert admissible_edge("thermal_contraction", [s], 6e-5, 1.5e-4) == pytest.approx(theta_star(s), rel=1e-9)
+    assert admissible_edge("thermal_contraction", [s], 6e-5, 0.0) == 0.0
+    wide = s.replace(**{"cage.guide_clearance": 1.1 * s.cage.guide_clearance})
+    pts = [SimpleNamespace(spec=s), SimpleNamespace(spec=s.replace(**{"environment.temperature": 120.0}))]
+    f = catalogue.Fit("thermal_contraction", 6e-5, (2e-5, 1.5e-4), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    g, notes = clip_to_admissible(f, pts)
+    # the 98 K point binds (the 120 K one contracts less); the guide +10 % member is the widest
+    assert g.interval[0] == 2e-5
+    assert g.interval[1] == pytest.approx(theta_star(wide), rel=1e-9)
+    assert theta_star(s) < g.interval[1] < 1.5e-4
+    assert len(notes) == 1 and "no form member" in notes[0]
+    assert "guide+10%" in notes[0] and "cage.guide_clearance" in notes[0]
+    h = catalogue.Fit("gas_drag", 10.0, (2.0, 40.0), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    assert clip_to_admissible(h, pts) == (h, [])
+
+
 POCKET0 = BearingSpec().cage.pocket_clearance
 
 

@@ -25,8 +25,9 @@ module              responsibility
                     where the effect's cells identify it (the recordings state no bandwidth;
                     no new engine run)
 ``formerror``       the named parameter's interval widened by its dependence on the model's
-                    form (refits with every form-ensemble member's template), and the
-                    'after' prediction kept to the cell changes the members agree on
+                    form (refits with every form-ensemble member's template) and ended where
+                    no member's bearing is valid cold, and the 'after' prediction kept to
+                    the cell changes the members agree on
 ``discrepancy``     unexplained residual: group best-subset regression of the synchronously
                     averaged residual of the located cells on a physics-shaped library (speed
                     and load terms in proportion to the cell's nominal amplitude), one support

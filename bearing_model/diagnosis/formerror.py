@@ -22,7 +22,15 @@ a decade, ``MAX_LOG_SHIFT``), and each end of the interval moves out in ln|theta
 sqrt(l^2 + (1.645 L)^2), l its own distance from ln|theta| (an end already across 0 stays;
 inside the effect's bounds). Ratios carry the allowance over to the whole-signature route's
 estimate, whose own estimator is the GLS fit; a multiplicative allowance never puts a named
-effect's interval across 0.
+effect's interval across 0. Last, each end is moved in to the last value at which the
+bearing of some member (the nominal form or one tolerance) still passes the engine's parameter
+check at every point's operating temperature (:func:`clip_to_admissible`): a recording of a
+running bearing excludes the values at which none of them could run. Of the catalogue this
+binds thermal_contraction alone: the cage's contraction closes the 0.4 mm cage-guide clearance
+at -175 C at 8.11e-5 1/K (8.81e-5 with the guide +10 % member), inside its bounds (0,
+1.5e-4). On the benchmark's four thermal_contraction cases of the standard and fifth seed
+sets (2026-12-20) the two at 8e-5 end at 8.81e-5 instead of 1.01e-4 and 1.5e-4 and still
+cover the truth; the two at 4e-5, and the four verdicts and estimates, are unchanged.
 
 Measured on the benchmark's named cases (2026-12-17, RSS of the relative shifts): race_defect
 2-3 %, raceway_waviness 7-9 %, ball_diameter_variation 21-60 %, misalignment 16-32 %,
@@ -65,9 +73,11 @@ import numpy as np
 
 from .catalogue import Fit, _profile, effect, run_change, value_change
 from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve
+from ..thermal import at_operating_temperature
 from .simcache import STARTUP, simulate_channels
 
-__all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change"]
+__all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change",
+           "admissible_edge", "clip_to_admissible"]
 
 MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate's sign (and the cap)
 
@@ -180,3 +190,60 @@ def widen_for_form(fit: Fit, shifts: dict) -> Fit:
     lo, hi = sorted((sign * near, sign * far))
     lo_b, hi_b = effect(fit.id).bounds
     return dataclasses.replace(fit, interval=(max(lo_b, lo), min(hi_b, hi)), form_log_sd=L, form_shifts=dict(shifts))
+
+
+def _refusal(eid: str, specs: list, theta: float) -> str | None:
+    """The engine's parameter-validation message for the first spec of ``specs`` with ``eid``
+    at ``theta`` that fails it, at assembly or at its operating temperature; None if all pass."""
+    try:
+        for sp in specs:
+            at_operating_temperature(effect(eid).spec_at(sp, theta))
+    except ValueError as e:
+        return str(e)
+    return None
+
+
+def _runs(eid: str, specs: list, theta: float) -> bool:
+    return _refusal(eid, specs, theta) is None
+
+
+def admissible_edge(eid: str, specs: list, theta: float, end: float, halvings: int = 48) -> float:
+    """The value between ``theta`` and ``end`` at which the bearing stops being valid, or
+    ``end`` when it is valid there.
+
+    ``specs`` are one form's bearings at every operating point (their temperatures); the
+    edge is bisected between ``theta`` (valid) and ``end``, assuming one crossing (a
+    clearance that an effect closes, e.g. the cage-guide clearance under the cage's
+    contraction, ``thermal_contraction``). ``halvings`` sets the resolution
+    (|end - theta| / 2^halvings)."""
+    if _runs(eid, specs, end) or not _runs(eid, specs, theta):
+        return end
+    ok, bad = theta, end
+    for _ in range(halvings):
+        mid = 0.5 * (ok + bad)
+        ok, bad = (mid, bad) if _runs(eid, specs, mid) else (ok, mid)
+    return ok
+
+
+def clip_to_admissible(fit: Fit, points: list[PointData]) -> tuple[Fit, list]:
+    """``fit`` with each end of its interval moved in to the last value at which the bearing
+    of some form member (the nominal or a ``FORM_MEMBERS`` tolerance) is still valid at
+    every point's operating temperature. A recording of a running bearing excludes values
+    at which none of them could run: a cage-guide clearance closed at -175 C would be a
+    seized cage. Returns the fit and the messages for the ends it moved."""
+    forms = (("nominal", {}),) + FORM_MEMBERS
+    lo, hi = fit.interval
+    msgs = []
+    new = []
+    for end in (lo, hi):
+        specs = [[resolve(p.spec, c) if c else p.spec for p in points] for _, c in forms]
+        edges = [admissible_edge(fit.id, sp, fit.theta, end) for sp in specs]
+        k = max(range(len(edges)), key=lambda j: abs(edges[j] - fit.theta))  # the most permissive form
+        e = edges[k]
+        if e != end:
+            msgs.append(f"the 90 % interval of {fit.id} ends at {e:.4g} instead of {end:.4g} "
+                        f"{effect(fit.id).unit}: beyond it no form member's bearing is valid at the "
+                        f"operating temperature (the widest, {forms[k][0]}, at {end:.4g}: "
+                        f"{_refusal(fit.id, specs[k], end)})")
+        new.append(e)
+    return dataclasses.replace(fit, interval=(new[0], new[1])), msgs

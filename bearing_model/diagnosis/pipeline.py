@@ -162,7 +162,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         else:
             v = dataclasses.replace(v, fits=v.fits + sv.fits, reason=v.reason + "; " + sv.reason)
         say(f"  {sv.reason}")
-    extra, after_info = None, None
+    extra, after_info, interval_notes = None, None, []
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
         est_cells = None
@@ -183,7 +183,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             extra = extra_for(points, best.id, best.theta)
         # the interval widened by the estimate's dependence on the model's form (:mod:`.formerror`)
         # and the 'after' prediction kept to the cell changes the form members agree on
-        from .formerror import after_change, form_member_points, member_shifts, widen_for_form
+        from .formerror import after_change, clip_to_admissible, form_member_points, member_shifts, widen_for_form
 
         named = next(f for f in v.fits if f.id == v.effect)
         members = {} if named.theta == 0.0 else form_member_points(
@@ -196,7 +196,9 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept (median "
                 f"factor {after_info['median_factor_kept'] or 0.0:.2f}), {after_info['zeroed']} predicted unchanged "
                 "(the form members disagree on them by as much as the change)")
-        wide = widen_for_form(named, shifts)
+        wide, interval_notes = clip_to_admissible(widen_for_form(named, shifts), points)
+        for msg in interval_notes:
+            say(f"  {msg}")
         v = dataclasses.replace(v, fits=[wide if f is named else f for f in v.fits])
         say(f"  form allowance of {named.id}: "
             + ("relative shifts " + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
@@ -224,7 +226,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
         e = effect(best.id)
-        param = {"name": e.parameter, "value": best.theta, "interval": list(best.interval), "unit": e.unit}
+        param = {"name": e.parameter, "value": best.theta, "interval": list(best.interval), "unit": e.unit,
+                 "interval_notes": interval_notes}
     held = nr.get("heldout", {})
     res = {
         "verdict": v.verdict,

@@ -139,6 +139,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         pr = res["parameter"]
         L += [f"Fitted parameter: {pr['name']} = {_fmt(pr['value'], pr['unit'])}, 90 % interval "
               f"[{_fmt(pr['interval'][0])}, {_fmt(pr['interval'][1])}] {pr['unit']}", ""]
+        L += [f"Note: {n}." for n in pr.get("interval_notes") or []] + ([""] if pr.get("interval_notes") else [])
         named = next((f for f in res["candidates"] if f["id"] == res["effect"]), {})
         fa, ro = named.get("form_allowance"), named.get("sensor_roll_off")
         if named.get("estimated_on_signature_cells"):
