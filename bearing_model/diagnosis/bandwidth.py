@@ -43,6 +43,18 @@ just), its worst held-out channel -0.2 %; land_damping_1009 +8 % (was 0 %); the 
 estimates and all verdicts unchanged; parameter within 20 % 13/15 (12/15), no held-out
 channel worse by > 5 % 14/15 (13/15).
 
+What is left (measured 2026-12-20, the standard and the fifth seed set): the four race
+defects are still estimated 9-22 % low (1018 -11 %, 1019 -10 %, 11018 -9 %, 11019 -22 %)
+with 90 % intervals of about +/- 5 % that miss the truth, because the profile picks
+9.2-10.3 kHz (20 kHz, the grid's end, for 11019) against the truth's 8 kHz. At the truth's
+8 kHz the same fit gives -4 %, +0.5 %, -2.5 % and +0.5 %; the chi^2 there is 1.9-57 above its
+minimum. It is not the integrator: with every nominal, form and template run at the truth's
+rtol 1e-7, race_defect_1019 again picks 10.6 kHz (-11 %; +1 % at 8 kHz). It is not the
+sensor-gain calibration: with the truth's gains in place of the calibrated ones (on their
++/- 5 % bounds) 1019 and 11019 pick 10.1 kHz and 20 kHz again, the same estimates. What
+else in the truth's form (its clearances, its traction) makes its defect cells richer in
+high-frequency content than the nominal's is not isolated.
+
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
 ``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the whole-signature null draws
