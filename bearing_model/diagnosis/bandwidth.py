@@ -51,9 +51,12 @@ with 90 % intervals of about +/- 5 % that miss the truth, because the profile pi
 minimum. It is not the integrator: with every nominal, form and template run at the truth's
 rtol 1e-7, race_defect_1019 again picks 10.6 kHz (-11 %; +1 % at 8 kHz). It is not the
 sensor-gain calibration: with the truth's gains in place of the calibrated ones (on their
-+/- 5 % bounds) 1019 and 11019 pick 10.1 kHz and 20 kHz again, the same estimates. What
-else in the truth's form (its clearances, its traction) makes its defect cells richer in
-high-frequency content than the nominal's is not isolated.
++/- 5 % bounds) 1019 and 11019 pick 10.1 kHz and 20 kHz again, the same estimates. It is
+mostly not the truth's clearances and traction either: with them (and strips 3) as the
+nominal, through the recordings' ``bearing.overrides``, 1019 picks about 10 kHz again (-11.5 %;
+-5.5 % at 8 kHz, chi^2 313 there against 309 at 10 kHz), and the accelerometer gains then
+calibrate onto their +5 % bound (the truth's gains in their place, above, change nothing).
+Not tested: the band cells' white-noise debiasing, and the whirl's chaotic realisation.
 
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
