@@ -700,3 +700,42 @@ def test_nrmse_located_row_is_the_rms_of_the_channels_nrmse_and_independent_of_u
     assert t["gain"] == pytest.approx(1 - after / before) and t["channels"] == 2
     t6 = table(1e6)
     assert t6["gain"] == pytest.approx(t["gain"]) and t6["before"] == pytest.approx(t["before"])
+
+
+def test_rician_mean_limits_and_monte_carlo():
+    """E|a + n| (n complex Gaussian, per-component sd s): a at s = 0, s sqrt(pi/2) at a = 0,
+    a + s^2 / (2 a) for a >> s, and a sampled mean."""
+    from bearing_model.diagnosis.features import rician_mean
+
+    a = np.array([0.0, 0.5, 1.0, 2.0, 40.0])
+    assert np.allclose(rician_mean(a, 0.0), a)
+    assert rician_mean(np.array([0.0]), 2.0)[0] == pytest.approx(2.0 * math.sqrt(math.pi / 2))
+    assert rician_mean(np.array([40.0]), 1.0)[0] == pytest.approx(40.0 + 1.0 / 80.0, rel=1e-6)
+    rng = np.random.default_rng(0)
+    n = rng.standard_normal((200000, 2)) @ np.array([1.0, 1j])
+    for ai in a[:4]:
+        assert rician_mean(np.array([ai]), 1.0)[0] == pytest.approx(np.mean(np.abs(ai + n)), rel=5e-3)
+
+
+def test_envelope_cells_of_a_noise_free_run_are_predicted_as_a_noisy_recordings():
+    """A 5 kHz carrier amplitude-modulated at 10 x cage (as a race defect's ball passes) with
+    white noise comparable to it: the recording's envelope line at 10 x cage is compressed by
+    the noise (its expectation, the mean complex line of 48 noise draws, is half the noise-free
+    line). The noise-free signal's features with ``env_noise_rms`` predict that expectation;
+    without it they are twice it."""
+    fs, T, z = 50000.0, 0.08, 10
+    t = np.arange(int(fs * T)) / fs
+    wc = 2 * math.pi * 120.0
+    x = (1.0 + 0.8 * np.cos(z * wc * t)) * 2.0 * np.cos(2 * math.pi * 5000.0 * t)
+    cs, ss = np.full(t.size, wc), np.full(t.size, 2.5 * wc)
+    cell = ("outer_ring_accel_y", "cage", f"env:{z}")
+    sig, n = 4.0, 48
+    lines = np.array([extract_features(t, {"outer_ring_accel_y": x + sig * np.random.default_rng(k).standard_normal(t.size)},
+                                       cs, ss, z, noise=False).value[cell] for k in range(n)])
+    m, se = abs(lines.mean()), float(np.std(np.abs(lines - lines.mean()))) / math.sqrt(n)
+    clean = abs(extract_features(t, {"outer_ring_accel_y": x}, cs, ss, z, noise=False).value[cell])
+    pred = abs(extract_features(t, {"outer_ring_accel_y": x}, cs, ss, z, noise=False,
+                                env_noise_rms={"outer_ring_accel_y": sig}).value[cell])
+    assert se < 0.02 * m                       # the expectation is pinned to 2 %
+    assert m < 0.6 * clean                     # the noise compresses the line
+    assert pred == pytest.approx(m, rel=0.05)  # predicted within 5 %

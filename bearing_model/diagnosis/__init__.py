@@ -8,7 +8,8 @@ module              responsibility
 ==================  ==========================================================================
 ``recording``       read/validate a recording set (precise errors), write runs (benchmark)
 ``features``        cells: (channel, frame, order/band) in stationary, shaft- and cage-locked
-                    frames (measured cage speed), with their noise levels
+                    frames (measured cage speed), with their noise levels; an engine run's
+                    envelope cells predicted with the recording's stated noise (Rician mean)
 ``simcache``        engine runs as recorded channels (accel proxy a = -F/m_h), on-disk cache
 ``compare``         nominal + form-ensemble runs per point; calibration of gains, offsets,
                     traction.scale and the radial clearance (through the mean cage speed)

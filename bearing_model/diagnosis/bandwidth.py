@@ -43,20 +43,25 @@ just), its worst held-out channel -0.2 %; land_damping_1009 +8 % (was 0 %); the 
 estimates and all verdicts unchanged; parameter within 20 % 13/15 (12/15), no held-out
 channel worse by > 5 % 14/15 (13/15).
 
-What is left (measured 2026-12-20, the standard and the fifth seed set): the four race
-defects are still estimated 9-22 % low (1018 -11 %, 1019 -10 %, 11018 -9 %, 11019 -22 %)
-with 90 % intervals of about +/- 5 % that miss the truth, because the profile picks
-9.2-10.3 kHz (20 kHz, the grid's end, for 11019) against the truth's 8 kHz. At the truth's
-8 kHz the same fit gives -4 %, +0.5 %, -2.5 % and +0.5 %; the chi^2 there is 1.9-57 above its
-minimum. It is not the integrator: with every nominal, form and template run at the truth's
-rtol 1e-7, race_defect_1019 again picks 10.6 kHz (-11 %; +1 % at 8 kHz). It is not the
-sensor-gain calibration: with the truth's gains in place of the calibrated ones (on their
-+/- 5 % bounds) 1019 and 11019 pick 10.1 kHz and 20 kHz again, the same estimates. It is
-mostly not the truth's clearances and traction either: with them (and strips 3) as the
-nominal, through the recordings' ``bearing.overrides``, 1019 picks about 10 kHz again (-11.5 %;
--5.5 % at 8 kHz, chi^2 313 there against 309 at 10 kHz), and the accelerometer gains then
-calibrate onto their +5 % bound (the truth's gains in their place, above, change nothing).
-Not tested: the band cells' white-noise debiasing, and the whirl's chaotic realisation.
+The noise in the envelope (measured 2026-12-20, the standard and the fifth seed set). With
+the cut-off profiled the four race defects were still estimated 9-22 % low (1018 -11 %, 1019
+-10 %, 11018 -9 %, 11019 -22 %), with 90 % intervals of about +/- 5 % that missed the truth,
+because the profile picked 9.2-10.3 kHz (20 kHz, the grid's end, for 11019) against the
+truth's 8 kHz; at 8 kHz the same fit gave -4 %, +0.5 %, -2.5 % and +0.5 %. Neither the
+integrator (every run at the truth's rtol 1e-7: 1019 picked 10.6 kHz again), nor the gain
+calibration (the truth's gains: the same), nor the truth's clearances and traction (as the
+nominal through ``bearing.overrides``: about 10 kHz again) moved it. The cells that carried
+the preference for less roll-off were the accelerometers' envelope lines at 10,000 r/min,
+where the benchmark raised outer_ring_accel_y's noise to 4 m/s^2 against a defect signal of
+3.2 m/s^2 RMS: the envelope of signal plus noise has its ball-pass lines compressed (3.38 to
+2.55 m/s^2 for the 5 um defect), which the noise-free engine run did not reproduce, so the
+fit took less attenuation and a smaller defect. Since the envelope of an engine run is
+predicted as a recording's with the stated noise (:func:`.features.rician_mean`), 1019 picks
+8.4 kHz (chi^2 207 at 8 kHz instead of 359). Over the two sets rerun with it (138 cases,
+the engine runs cached): the four defects -1.3 %, -0.5 %, -3.8 % and -10 %, three inside
+their intervals; every verdict of the standard set the same, and of the fifth set all but
+gravity_11020, now named correctly (+31 %); false discoveries 0 of 90; parameter within
+20 % 12/14 and 14/17, intervals covering the truth 13/14 and 14/17 (11/14 and 12/16 before).
 
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
@@ -72,7 +77,7 @@ import numpy as np
 
 from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, profile_interval,
                         value_change)
-from .compare import Calibration, PointData, _sim_features, _vector, scored_mask
+from .compare import Calibration, PointData, _sim_features, _vector, run_noise, scored_mask
 
 __all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points"]
 
@@ -110,7 +115,7 @@ def filtered_points(points: list[PointData], eid: str, cutoff_hz: float | None, 
         return points
     out = []
     for p in points:
-        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz), p.cells)
+        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz, run_noise(p)), p.cells)
         q = dataclasses.replace(p, nom=nom, templates={}, template_ref={})
         rungs = []
         for th, _ in p.templates[eid]:

@@ -254,9 +254,9 @@ def run_change(p: PointData, nom: np.ndarray, base_cage_speed: float, ch: dict,
     cage speed ``base_cage_speed`` [rad/s]) on the cells of point ``p``: the complex
     difference, or, when the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
     window, the magnitude change along the base's phase (module doc)."""
-    from .compare import _sim_features, _vector
+    from .compare import _sim_features, _vector, run_noise
 
-    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz)
+    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz, run_noise(p))
     ref = _vector(fs, p.cells)
     if abs(fs.meta["cage_speed_mean"] - base_cage_speed) * p.window > PHASE_DRIFT_MAX:
         return magnitude_change(nom, nom, ref, p.is_order)

@@ -149,17 +149,27 @@ def _vector(fs: FeatureSet, cells) -> np.ndarray:
     return np.array([complex(fs.value[c]) for c in cells])
 
 
-def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None) -> FeatureSet:
+def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None,
+                  noise_rms: dict | None = None) -> FeatureSet:
     """Features of an engine run's channels (values only: no noise levels); with ``cutoff_hz``
     every channel first passes the first-order sensor low-pass of
-    :func:`.simcache.first_order_lowpass` (as a recording's do)."""
+    :func:`.simcache.first_order_lowpass` (as a recording's do); with ``noise_rms`` (the
+    recording's stated white-noise RMS per channel) the accelerometers' envelope cells are
+    predicted as those of a recording carrying that noise (:func:`.features.rician_mean`)."""
     if cutoff_hz is not None:
         from .simcache import first_order_lowpass
 
         fs = 1.0 / float(ch["t"][1] - ch["t"][0])
         ch = {k: (v if k in ("t", "_status") else first_order_lowpass(np.asarray(v, float), fs, cutoff_hz))
               for k, v in ch.items()}
-    return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False)
+    env = {k: v for k, v in (noise_rms or {}).items() if k.startswith("outer_ring_accel")}
+    return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False,
+                            env_noise_rms=env or None)
+
+
+def run_noise(p) -> dict | None:
+    """The stated noise RMS per channel of point ``p``'s recording (None without one)."""
+    return getattr(getattr(p, "run", None), "noise_rms", None)
 
 
 def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[FeatureSet, list]:
@@ -234,7 +244,7 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
         ch = simulate_channels(spec, op, window, STARTUP, cache_dir=cache_dir)
         if ch["_status"] != "ok":
             warns.append(f"{run.name}: nominal simulation stopped: {ch['_status']}")
-        nomf = _sim_features(ch, z)
+        nomf = _sim_features(ch, z, noise_rms=run.noise_rms)
         # analyse the same length of record as simulated (the first `window` seconds)
         sel = run.t <= run.t[0] + window + 1e-12
         sub = Run(run.name, run.t[sel], {k: v[sel] for k, v in run.channels.items()}, {}, run.meta,
@@ -247,7 +257,7 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
             if progress:
                 progress(f"  form ensemble {name} at {point_label(op)}")
             ce = simulate_channels(resolve(spec, changes), op, window, STARTUP, cache_dir=cache_dir)
-            ens.append((name, _vector(_sim_features(ce, z), cells)))
+            ens.append((name, _vector(_sim_features(ce, z, noise_rms=run.noise_rms), cells)))
         nom = _vector(nomf, cells)
         ed = dict(ens)
         is_order0 = np.array([c[1] in ("cage", "shaft") for c in cells])

@@ -121,7 +121,7 @@ def _band_rms(x: np.ndarray, fs: float, lo: float, hi: float) -> float:
 
 
 def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft_speed: np.ndarray,
-                     n_balls: int = 10, noise: bool = True) -> FeatureSet:
+                     n_balls: int = 10, noise: bool = True, env_noise_rms: dict | None = None) -> FeatureSet:
     """Features of one record.
 
     Args:
@@ -131,6 +131,9 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
         n_balls: Z (for the envelope order Z).
         noise: estimate the noise levels (``sigma``); False leaves ``sigma`` empty (engine
             runs, whose cells are compared by value only: about 2.5 x faster).
+        env_noise_rms: channel -> RMS of the white noise a recording of it carries [SI]; for
+            a noise-free engine run, whose envelope cells are then predicted as a noisy
+            recording's (:func:`rician_mean`).
     """
     t = np.asarray(t, float)
     n = t.size
@@ -175,6 +178,10 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             f = np.fft.rfftfreq(n, 1.0 / fs)
             X[(f < 2000.0) | (f > 10000.0)] = 0.0
             env = np.abs(_analytic(np.fft.irfft(X, n)))
+            sig = (env_noise_rms or {}).get(ch, 0.0)
+            if sig > 0.0:
+                # per-quadrature sd of the white noise that falls in the band
+                env = rician_mean(env, sig * math.sqrt(max(min(10000.0, 0.5 * fs) - 2000.0, 0.0) / (0.5 * fs)))
             env = env - env.mean()
             for q in (1, 2):
                 cell = (ch, "cage", f"env:{q * n_balls}")
@@ -209,6 +216,28 @@ def synchronous_orbit(cells, values, n: int = 361) -> np.ndarray:
         return np.zeros(0, complex)
     th = np.linspace(0.0, 2.0 * math.pi, n)
     return np.sum([complex(v) * np.exp(1j * int(k) * th) for k, v in ks], axis=0)
+
+
+def rician_mean(a: np.ndarray, s: float) -> np.ndarray:
+    """E|a + n| for a complex Gaussian n of per-component standard deviation ``s`` (the mean
+    of a Rician variable; Rice 1944, Bell Syst. Tech. J. 23, 282): s sqrt(pi/2) L_1/2(-a^2 / 2 s^2)
+    = s sqrt(pi/2) [(1 + 2x) I0(x) + 2x I1(x)] e^-x with x = a^2 / 4 s^2 (exponentially scaled
+    Bessel functions, no overflow). It is a for s = 0 and s sqrt(pi/2) for a = 0.
+
+    A recording's envelope is that of signal plus noise. Its lines at the ball-pass order are
+    compressed by the noise where the noise is comparable to the signal: for the benchmark's
+    race defect at 5 um, 10,000 r/min, the envelope line at Z x cage goes from 3.38 to 2.55
+    m/s^2 with white noise of 4 m/s^2 RMS (Monte-Carlo mean of 6 draws; 2.52 by this formula),
+    and at 20,000 r/min, where the signal is 13 times larger, by less than 1 %. The envelope of
+    a noise-free engine run passes through this function before its lines are taken, so
+    that the prediction is compressed as the recording is."""
+    from scipy.special import i0e, i1e
+
+    a = np.asarray(a, float)
+    if s <= 0.0:
+        return a
+    x = a * a / (4.0 * s * s)
+    return s * math.sqrt(0.5 * math.pi) * ((1.0 + 2.0 * x) * i0e(x) + 2.0 * x * i1e(x))
 
 
 def _analytic(x: np.ndarray) -> np.ndarray:
