@@ -186,7 +186,8 @@ def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch
     assert set(members) == {"nominal", "strips3", "pocket+10%", "guide+10%", "radial+10%"}
     extra, counts = after_change(points, "race_defect", members)
     # independent expectation: the accelerometer cells' magnitudes are linear in the depth
-    # from 0, so d_m / d_0 is 1.1^2 for the radial member and 1 for the others; the factor is
+    # from 0 (all but the envelope lines, which the recording's noise compresses nonlinearly,
+    # features.rician_mean), so d_m / d_0 is 1.1^2 for the radial member and 1 for the others; the factor is
     # 1 - (1.21 - 1)^2. The cage_y 2x cell: d_m / d_0 is 3 (pocket) and 1.21 (radial), so
     # U = (4 + 0.0441) d_0^2 > d_0^2 and the factor is 0.
     f_acc = 1.0 - (1.1 ** 2 - 1.0) ** 2
@@ -195,7 +196,8 @@ def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch
         t0 = q0.templates["race_defect"][0][1]
         d0 = compare.cell_values(q0.nom + t0, p.is_order) - compare.cell_values(q0.nom, p.is_order)
         for i, c in enumerate(p.cells):
-            if c[0] == "outer_ring_accel_y" and c[2] != "DC" and abs(d0[i]) > 0.05 * np.max(np.abs(d0)):
+            if (c[0] == "outer_ring_accel_y" and c[2] != "DC" and not str(c[2]).startswith("env")
+                    and abs(d0[i]) > 0.05 * np.max(np.abs(d0))):
                 assert extra[p.label][i] == pytest.approx(f_acc * t0[i], rel=1e-6, abs=1e-12)
                 n_acc += 1
         i2 = p.cells.index(("cage_y", "cage", 2))

@@ -87,7 +87,9 @@ def test_exact_leave_one_out_and_midpoint_rungs_follow_a_sharp_turn(tmp_path, mo
 def test_exact_value_change_agrees_with_the_ladder_where_the_response_is_linear(tmp_path, monkeypatch):
     """An engine run at theta and the ladder's interpolation agree at a rung, and between
     rungs wherever the response is linear in the depth; at the turn point, between the 3 and
-    6 um rungs, the interpolation overstates the change and the exact run does not."""
+    6 um rungs, the interpolation overstates the change and the exact run does not. (The
+    envelope lines are left out between rungs: the recording's noise compresses them, which
+    is not linear in the depth, features.rician_mean.)"""
     points, _, _ = _points(tmp_path, monkeypatch)
     cache = tmp_path / "cache"
     for p in points:
@@ -99,6 +101,7 @@ def test_exact_value_change_agrees_with_the_ladder_where_the_response_is_linear(
             # a(4 um) = 4 against the interpolated 3 + (66 - 3) / 3 = 24 (module doc)
             assert np.max(np.abs(ladder)) > 4.0 * np.max(np.abs(exact)) > 0.0
         else:
-            assert np.allclose(exact, ladder, rtol=1e-6, atol=1e-12 * np.max(np.abs(ladder)))
+            lin = np.array([not str(c[2]).startswith("env") for c in p.cells])
+            assert np.allclose(exact[lin], ladder[lin], rtol=1e-6, atol=1e-12 * np.max(np.abs(ladder)))
     # a value the engine cannot run (a negative depth) gives None, not an exception
     assert catalogue.exact_value_change(points[0], "race_defect", -1.0, cache) is None
