@@ -17,7 +17,7 @@ import dataclasses
 
 from .parameters import ASSEMBLY_TEMPERATURE_K, BearingSpec
 
-__all__ = ["at_operating_temperature", "ASSEMBLY_TEMPERATURE_K"]
+__all__ = ["at_operating_temperature", "refusal_when_cold", "ASSEMBLY_TEMPERATURE_K"]
 
 
 def _scale(value: float, alpha: float, dT: float) -> float:
@@ -72,3 +72,14 @@ def at_operating_temperature(spec: BearingSpec) -> BearingSpec:
     )
     environment = dataclasses.replace(env, thermal_contraction=False)
     return dataclasses.replace(spec, geometry=geometry, cage=cage, environment=environment)
+
+
+def refusal_when_cold(spec: BearingSpec) -> str | None:
+    """The parameter check's message when ``spec``, contracted to its operating temperature
+    (:func:`at_operating_temperature`), leaves a valid range (a cage-guide clearance closed
+    by the cage's contraction, say); None when the engine accepts it."""
+    try:
+        at_operating_temperature(spec)
+    except ValueError as e:
+        return str(e)
+    return None

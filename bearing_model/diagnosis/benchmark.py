@@ -70,7 +70,7 @@ import numpy as np
 
 from ..parameters import BearingSpec, OperatingPoint, rad_s_to_rpm
 from ..simulate import SimulationSettings
-from ..thermal import at_operating_temperature
+from ..thermal import refusal_when_cold
 from .catalogue import EFFECT_IDS, effect
 from .compare import MAX_WINDOW
 from .features import extract_features
@@ -176,13 +176,9 @@ def runnable_truth(rng: np.random.Generator, eid, theta, name: str = "case") -> 
     for k in range(MAX_TRUTH_DRAWS):
         base = truth_spec(rng)
         truth = _apply_effect(base, eid, theta)
-        try:
-            at_operating_temperature(base)
-            at_operating_temperature(truth)
-        except ValueError as e:  # a clearance or dimension leaves its valid range when cold
-            err = e
-            continue
-        return base, truth, k
+        err = refusal_when_cold(base) or refusal_when_cold(truth)
+        if err is None:
+            return base, truth, k
     raise CaseFailed(f"{name}: the effect {eid} at theta {theta:g} leaves no valid truth bearing in "
                      f"{MAX_TRUTH_DRAWS} draws of its tolerances at the operating temperature: {err}")
 

@@ -162,9 +162,8 @@ def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None,
         fs = 1.0 / float(ch["t"][1] - ch["t"][0])
         ch = {k: (v if k in ("t", "_status") else first_order_lowpass(np.asarray(v, float), fs, cutoff_hz))
               for k, v in ch.items()}
-    env = {k: v for k, v in (noise_rms or {}).items() if k.startswith("outer_ring_accel")}
     return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False,
-                            env_noise_rms=env or None)
+                            env_noise_rms=noise_rms)
 
 
 def run_noise(p) -> dict | None:

@@ -38,6 +38,7 @@ SHAFT_ORDERS = (1, 2, 3, 4)
 ORBIT_ORDERS = (-3, -2, -1, 1, 2, 3)
 #: stationary bands [Hz] (kept below 8 kHz: sensor bandwidths are rarely known better)
 BANDS = ((20.0, 500.0), (500.0, 2000.0), (2000.0, 8000.0))
+ENV_BAND_HZ = (2000.0, 10000.0)  #: band demodulated for the accelerometers' envelope cells [Hz]
 #: channels with order/DC/band features (the orbit is handled apart)
 SCALAR_CHANNELS = ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y",
                    "outer_ring_accel_z")
@@ -176,12 +177,13 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             # envelope at the ball-pass order Z (BPFO, outer ring fixed): band 2-10 kHz
             X = np.fft.rfft(xa)
             f = np.fft.rfftfreq(n, 1.0 / fs)
-            X[(f < 2000.0) | (f > 10000.0)] = 0.0
+            X[(f < ENV_BAND_HZ[0]) | (f > ENV_BAND_HZ[1])] = 0.0
             env = np.abs(_analytic(np.fft.irfft(X, n)))
             sig = (env_noise_rms or {}).get(ch, 0.0)
             if sig > 0.0:
                 # per-quadrature sd of the white noise that falls in the band
-                env = rician_mean(env, sig * math.sqrt(max(min(10000.0, 0.5 * fs) - 2000.0, 0.0) / (0.5 * fs)))
+                band = max(min(ENV_BAND_HZ[1], 0.5 * fs) - ENV_BAND_HZ[0], 0.0)
+                env = rician_mean(env, sig * math.sqrt(band / (0.5 * fs)))
             env = env - env.mean()
             for q in (1, 2):
                 cell = (ch, "cage", f"env:{q * n_balls}")

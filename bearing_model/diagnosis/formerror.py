@@ -73,7 +73,7 @@ import numpy as np
 
 from .catalogue import Fit, _profile, effect, run_change, value_change
 from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve, run_noise
-from ..thermal import at_operating_temperature
+from ..thermal import refusal_when_cold
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change",
@@ -195,11 +195,13 @@ def widen_for_form(fit: Fit, shifts: dict) -> Fit:
 def _refusal(eid: str, specs: list, theta: float) -> str | None:
     """The engine's parameter-validation message for the first spec of ``specs`` with ``eid``
     at ``theta`` that fails it, at assembly or at its operating temperature; None if all pass."""
-    try:
-        for sp in specs:
-            at_operating_temperature(effect(eid).spec_at(sp, theta))
-    except ValueError as e:
-        return str(e)
+    for sp in specs:
+        try:
+            err = refusal_when_cold(effect(eid).spec_at(sp, theta))
+        except ValueError as e:  # refused already at assembly temperature
+            err = str(e)
+        if err is not None:
+            return err
     return None
 
 
@@ -232,11 +234,10 @@ def clip_to_admissible(fit: Fit, points: list[PointData]) -> tuple[Fit, list]:
     at which none of them could run: a cage-guide clearance closed at -175 C would be a
     seized cage. Returns the fit and the messages for the ends it moved."""
     forms = (("nominal", {}),) + FORM_MEMBERS
-    lo, hi = fit.interval
+    specs = [[resolve(p.spec, c) if c else p.spec for p in points] for _, c in forms]
     msgs = []
     new = []
-    for end in (lo, hi):
-        specs = [[resolve(p.spec, c) if c else p.spec for p in points] for _, c in forms]
+    for end in fit.interval:
         edges = [admissible_edge(fit.id, sp, fit.theta, end) for sp in specs]
         k = max(range(len(edges)), key=lambda j: abs(edges[j] - fit.theta))  # the most permissive form
         e = edges[k]
