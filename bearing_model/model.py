@@ -96,9 +96,9 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
                              m.balls.elastic_modulus, m.balls.poisson_ratio)
     e_cr = effective_modulus(m.cage.elastic_modulus, m.cage.poisson_ratio,
                              m.rings.elastic_modulus, m.rings.poisson_ratio)
-    ci = ball_race_constants(dw, g.f_inner, gamma, "inner", e_rb)
-    co = ball_race_constants(dw, g.f_outer, gamma, "outer", e_rb)
-    cp = ball_pocket_constants(dw, dw + c.pocket_clearance, e_cb)
+    ci = ball_race_constants(dw, g.f_inner, gamma, "inner", e_rb, mo.hertz_method)
+    co = ball_race_constants(dw, g.f_outer, gamma, "outer", e_rb, mo.hertz_method)
+    cp = ball_pocket_constants(dw, dw + c.pocket_clearance, e_cb, mo.hertz_method)
     if law is None:
         law = default_traction_law()
     law = law.replace(extrapolation=tr.extrapolation)
@@ -147,6 +147,10 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
     put("wbar_o", e_rb / co.Sum_rho ** 2)
     TL = traction_table(np.asarray(law.to_array(), dtype=np.float64), e_rb / ci.Sum_rho ** 2,
                         e_rb / co.Sum_rho ** 2)
+    if tr.slip_scale != 1.0:
+        # the curve stretched along dU (Traction.slip_scale): (A + B dU/s) exp(-C dU/s) + D
+        TL[:, :, 1] /= tr.slip_scale
+        TL[:, :, 2] /= tr.slip_scale
     put("zeta_race", mo.race_contact_damping_ratio)
     put("mu_scale", tr.scale)  # law.scale is inside the table
     put("rr_alpha", tr.rolling_resistance)

@@ -310,6 +310,12 @@ class Traction(_Validated):
         slip_regularization: speed below which the slip direction is smoothed [m/s].
         extrapolation: "clamp" (coefficients held at the calibrated Wbar range ends outside
             the 70-390 N tribometer loads) or "power" (Eq. 2 power laws continued).
+        slip_scale: stretch s of the traction curve along the sliding-speed axis [-]:
+            mu(dU) of Eq. (1) is evaluated at dU / s, i.e. B -> B / s and C -> C / s, so the
+            peak traction keeps its value and moves to s times its sliding speed, and the
+            initial slope dmu/ddU changes by 1 / s (1 nominal: the curve as fitted to the
+            ball-disc data). A change of the curve's shape, not its level (``scale``): the
+            concealed-effect benchmark's truth differs from the nominal model in it.
     """
 
     scale: float = 1.0
@@ -317,6 +323,7 @@ class Traction(_Validated):
     strips: int = 5
     slip_regularization: float = 1.0e-4
     extrapolation: str = "power"
+    slip_scale: float = 1.0
 
     def _validate(self) -> None:
         check_range("traction.scale", self.scale, 0.0, 10.0)
@@ -327,6 +334,7 @@ class Traction(_Validated):
         check_range("traction.slip_regularization", self.slip_regularization, 1e-8, 1e-1, unit="m/s")
         if self.extrapolation not in ("clamp", "power"):
             raise ValueError(f"traction.extrapolation = {self.extrapolation!r}; allowed 'clamp' or 'power'")
+        check_range("traction.slip_scale", self.slip_scale, 0.2, 5.0)
 
 
 @dataclass(frozen=True)
@@ -394,6 +402,12 @@ class ModelOptions(_Validated):
             there), so a free ring drifts in tilt; with Fa 2000 N and Fr 800 N a free ring
             tilts 3.7 mrad and spreads the contact angles over 20-38 deg (Jones-Harris).
         max_penetration: divergence bound for any contact deflection [m].
+        hertz_method: how the Hertz constants (K, a, b of each ball-race and ball-pocket
+            contact) are computed from the curvatures: "exact" (the elliptic-integral
+            solution, Harris & Kotzalas Eq. 6.24-6.44; default) or "hamrock_brewe" (the
+            Hamrock & Brewe 1983 curve fits; for the 7204AC K +1.1 % inner and -0.4 % outer).
+            Used by the dynamics and by its static start alike. The concealed-effect
+            benchmark's truth differs from the nominal model in it (a contact-law form).
     """
 
     race_contact_damping_ratio: float = 0.05
@@ -401,12 +415,15 @@ class ModelOptions(_Validated):
     inner_ring_inertia: float = 2.0e-6
     free_tilt: bool = False
     max_penetration: float = 50.0e-6
+    hertz_method: str = "exact"
 
     def _validate(self) -> None:
         check_range("model.race_contact_damping_ratio", self.race_contact_damping_ratio, 0.0, 2.0)
         check_range("model.inner_ring_mass", self.inner_ring_mass, 1e-4, 1e3, unit="kg")
         check_range("model.inner_ring_inertia", self.inner_ring_inertia, 1e-10, 1e2, unit="kg m^2")
         check_range("model.max_penetration", self.max_penetration, 1e-6, 1e-3, unit="m")
+        if self.hertz_method not in ("exact", "hamrock_brewe"):
+            raise ValueError(f"model.hertz_method = {self.hertz_method!r}; allowed 'exact' or 'hamrock_brewe'")
 
 
 @dataclass(frozen=True)

@@ -264,8 +264,8 @@ class _Model:
         for j, d in enumerate(self.Dw):
             if d not in cache:
                 gam = d * math.cos(self.alpha0) / self.dm
-                ci = ball_race_constants(d, self.r_gi / d, gam, "inner", E_star)
-                co = ball_race_constants(d, self.r_go / d, gam, "outer", E_star)
+                ci = ball_race_constants(d, self.r_gi / d, gam, "inner", E_star, spec.model.hertz_method)
+                co = ball_race_constants(d, self.r_go / d, gam, "outer", E_star, spec.model.hertz_method)
                 cache[d] = (ci.K, co.K)
             Ki[j], Ko[j] = cache[d]
         self.Ki, self.Ko = Ki, Ko

@@ -109,8 +109,8 @@ def _pure_thrust(spec, Fa):
     gamma = dw * math.cos(a0) / g.pitch_diameter
     e = effective_modulus(mt.rings.elastic_modulus, mt.rings.poisson_ratio,
                           mt.balls.elastic_modulus, mt.balls.poisson_ratio)
-    Ki = ball_race_constants(dw, g.f_inner, gamma, "inner", e).K
-    Ko = ball_race_constants(dw, g.f_outer, gamma, "outer", e).K
+    Ki = ball_race_constants(dw, g.f_inner, gamma, "inner", e, hot.model.hertz_method).K
+    Ko = ball_race_constants(dw, g.f_outer, gamma, "outer", e, hot.model.hertz_method).K
     Kn = (Ki ** (-2.0 / 3.0) + Ko ** (-2.0 / 3.0)) ** -1.5
     Z = g.n_balls
     rhs = Fa / (Z * Kn * A ** 1.5)
@@ -131,12 +131,16 @@ WIDE_POCKETS = {"cage.pocket_clearance": 0.6e-3}  # pockets out of reach of the 
     pytest.param(WIDE_POCKETS, 2000.0, id="wide-pockets-2000N"),
     pytest.param(WIDE_POCKETS, 500.0, id="wide-pockets-500N"),
     pytest.param({}, 2000.0, id="default-2000N"),
+    # the other contact law (Hamrock-Brewe constants) in the dynamics and its start alike
+    pytest.param({**WIDE_POCKETS, "model.hertz_method": "hamrock_brewe"}, 2000.0, id="hamrock-brewe-2000N"),
 ])
 def test_static_start_pure_thrust_closed_form(changes, Fa):
     spec = BearingSpec().replace(**changes) if changes else BearingSpec()
     op = OperatingPoint(0.0, Fa, 0.0)
     model = assemble(spec, op)
     ref = _pure_thrust(spec, Fa)
+    if spec.model.hertz_method != "exact":  # the option changes the constants (K +1.1 % inner)
+        assert abs(ref["Ki"] / _pure_thrust(BearingSpec().replace(**WIDE_POCKETS), Fa)["Ki"] - 1.0) > 5e-3
     # the Hertz constants in the kernel arrays are the ones computed independently here
     assert model.P[S.P["K_i"]] == pytest.approx(ref["Ki"], rel=1e-12)
     assert model.P[S.P["K_o"]] == pytest.approx(ref["Ko"], rel=1e-12)

@@ -78,6 +78,15 @@ def test_bad_traction_strips_rejected(strips):
     assert "allowed" in msg
 
 
+@pytest.mark.parametrize("path,value,fragments", [
+    ("traction.slip_scale", 0.0, ("traction.slip_scale", "0", "[0.2, 5]")),
+    ("traction.slip_scale", float("inf"), ("traction.slip_scale", "inf")),
+    ("model.hertz_method", "hamrock", ("model.hertz_method", "'hamrock'", "'exact' or 'hamrock_brewe'")),
+])
+def test_bad_form_options_rejected(path, value, fragments):
+    _raises(lambda: BearingSpec().replace(**{path: value}), *fragments)
+
+
 @pytest.mark.parametrize("path", ["cage.pocket_gap", "cagex.pocket_clearance", "pocket_clearance",
                                   "materials.ring.density"])
 def test_unknown_dotted_path_rejected(path):
