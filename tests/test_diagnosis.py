@@ -398,6 +398,25 @@ def test_truth_is_drawn_again_when_the_effect_closes_the_cage_guide_clearance_co
         runnable_truth(np.random.default_rng(1), "thermal_contraction", 1.5e-4, "tc")
 
 
+def test_benchmark_truth_differs_from_the_nominal_in_contact_law_and_traction_curve_shape():
+    """The truth's form differs from the nominal model's in the four ways the issue names: the
+    contact law (Hamrock-Brewe constants), the traction curve's shape (stretched along the
+    sliding speed, log-uniform in [0.8, 1.25], both sides drawn), the integrator and the
+    sensor filter; the nominal model keeps the exact Hertz constants and the fitted curve."""
+    from bearing_model.diagnosis.benchmark import SENSOR_CUTOFF_HZ, TRUTH_SETTINGS, truth_spec
+    from bearing_model.simulate import SimulationSettings
+
+    nominal = BearingSpec()
+    assert nominal.model.hertz_method == "exact" and nominal.traction.slip_scale == 1.0
+    draws = [truth_spec(np.random.default_rng(seed)) for seed in range(300)]
+    assert {t.model.hertz_method for t in draws} == {"hamrock_brewe"}
+    ss = np.array([t.traction.slip_scale for t in draws])
+    assert ss.min() >= 0.8 - 1e-12 and ss.max() <= 1.25 + 1e-12
+    assert ss.min() < 0.85 and ss.max() > 1.18 and abs(np.median(np.log(ss))) < 0.05
+    assert {t.traction.strips for t in draws} == {3} and nominal.traction.strips == 5
+    assert TRUTH_SETTINGS.rtol < SimulationSettings().rtol and SENSOR_CUTOFF_HZ > 0
+
+
 def test_concealment_c3_masks_in_the_strongest_channel_and_c2_main_ratio():
     """C3 (diagnosis.md): a known nuisance larger than the effect in its strongest channel.
     The strongest channel is the largest effect over the base noise (cage probes 0.2 um,

@@ -2,9 +2,14 @@
 
 Truth model (differs from the nominal model in form and in nominal parameters):
 
-* form: ``traction.strips`` 3 instead of 5 (the traction integration over the ellipse), a
-  tighter integrator (rtol 1e-7 instead of 1e-6), a first-order sensor low-pass filter at
-  ``SENSOR_CUTOFF_HZ`` on every channel;
+* form (the four of the issue: contact law, traction curve shape, integrator, sensor
+  filtering): the Hertz constants from the Hamrock-Brewe fits instead of the exact elliptic
+  solution (``model.hertz_method``; K +1.1 % inner, -0.4 % outer), the traction curve
+  stretched along the sliding speed by a factor drawn in [0.8, 1.25] (``traction.slip_scale``:
+  the same peak at another slip, the initial slope x 1 / s; since 2026-12-22) and integrated
+  with ``traction.strips`` 3 instead of 5, a tighter integrator (rtol 1e-7 instead of 1e-6),
+  a first-order sensor low-pass filter at ``SENSOR_CUTOFF_HZ`` on every channel. None of the
+  first two is in the diagnosis's form ensemble or its bootstrap null;
 * nominal parameters: pocket, guide and radial clearances x U(0.9, 1.1), traction.scale
   x U(0.85, 1.15);
 * one hidden catalogue effect at a seeded severity, or none (control), or an effect outside
@@ -87,6 +92,11 @@ DEFAULT_OPS = ((10000, 1000, 800), (10000, 1200, 800), (15000, 1000, 800), (1500
                (20000, 1000, 800), (20000, 1200, 800))
 SENSOR_CUTOFF_HZ = 8000.0
 TRUTH_SETTINGS = SimulationSettings(rtol=1e-7, output_interval=OUTPUT_INTERVAL)
+#: the truth's traction curve is stretched along the sliding speed by a factor drawn
+#: log-uniformly in [1 / TRUTH_SLIP_SCALE, TRUTH_SLIP_SCALE] (parameters.Traction.slip_scale)
+TRUTH_SLIP_SCALE = 1.25
+#: the truth's Hertz constants (parameters.ModelOptions.hertz_method; the nominal's: "exact")
+TRUTH_HERTZ = "hamrock_brewe"
 BASE_NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 0.05, "friction_torque": 2e-3,
               "outer_ring_accel_y": 0.3, "outer_ring_accel_z": 0.3, "temperature": 0.05}
 #: channels of the concealment checks C1-C3
@@ -154,6 +164,9 @@ def truth_spec(rng: np.random.Generator) -> BearingSpec:
         "cage.guide_clearance": s.cage.guide_clearance * rng.uniform(0.9, 1.1),
         "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(0.9, 1.1),
         "traction.scale": rng.uniform(0.85, 1.15),
+        # form: the traction curve's shape (stretched along the sliding speed) and the contact law
+        "traction.slip_scale": float(np.exp(rng.uniform(-1.0, 1.0) * math.log(TRUTH_SLIP_SCALE))),
+        "model.hertz_method": TRUTH_HERTZ,
     })
 
 
@@ -346,7 +359,8 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
            "unit": effect(case.effect).unit if case.effect in EFFECT_IDS else None,
            "truth": {"traction.scale": base.traction.scale, "cage.pocket_clearance": base.cage.pocket_clearance,
                      "cage.guide_clearance": base.cage.guide_clearance,
-                     "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3},
+                     "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3,
+                     "traction.slip_scale": base.traction.slip_scale, "model.hertz_method": base.model.hertz_method},
            "truth_redraws": redraws,
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
     c1, c1_raw, c2, c2_raw, c3, c3_raw, zor = True, True, True, True, False, False, 0.0
