@@ -59,8 +59,9 @@ class Model:
     BP: np.ndarray             #: per-ball radius, mass, inertia, pocket cos/sin (Z, 5)
     GN: np.ndarray             #: Gauss points along the major axis
     GW: np.ndarray             #: load share per Gauss point
-    TL: np.ndarray             #: Eq. (2) coefficient tables of the race contacts (kernels.traction_table)
-    law: TractionLaw
+    TL: np.ndarray             #: Eq. (2) coefficient tables of the race contacts (kernels.traction_table),
+    #: with Traction.slip_scale applied (B and C divided by it)
+    law: TractionLaw           #: the Eq. (2) law as fitted (its scale inside TL; slip_scale is not in it)
 
     @property
     def n_balls(self) -> int:

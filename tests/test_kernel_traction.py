@@ -29,7 +29,6 @@ def test_slip_scale_stretches_the_curve_along_the_sliding_speed(s):
     """traction.slip_scale s: the kernel's mu at s dU equals the nominal kernel's mu at dU for
     every load and sliding speed (Eq. 1 with B/s, C/s), so the peak keeps its value and moves
     to s times its sliding speed; A and D, the level, are unchanged."""
-    from bearing_model.kernels import _traction_coeffs
     from bearing_model.traction import mu_from_coeffs
 
     nom = assemble(BearingSpec(), OperatingPoint())

@@ -359,7 +359,7 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
            "unit": effect(case.effect).unit if case.effect in EFFECT_IDS else None,
            "truth": {"traction.scale": base.traction.scale, "cage.pocket_clearance": base.cage.pocket_clearance,
                      "cage.guide_clearance": base.cage.guide_clearance,
-                     "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": 3,
+                     "geometry.radial_clearance": base.geometry.radial_clearance, "traction.strips": base.traction.strips,
                      "traction.slip_scale": base.traction.slip_scale, "model.hertz_method": base.model.hertz_method},
            "truth_redraws": redraws,
            "sensor_gain": sens_gain, "offsets": offs, "runout_m": run_amp, "noise": noise, "noise_raised": raised}
