@@ -408,6 +408,14 @@ class ModelOptions(_Validated):
             Hamrock & Brewe 1983 curve fits; for the 7204AC K +1.1 % inner and -0.4 % outer).
             Used by the dynamics and by its static start alike. The concealed-effect
             benchmark's truth differs from the nominal model in it (a contact-law form).
+        inner_stiffness_scale, outer_stiffness_scale: factor on the load-deflection constant
+            K of every ball-inner-race / ball-outer-race contact, Q = s K delta^1.5 [-]
+            (default 1; the contact ellipse at a given load is kept). A contact-law
+            tolerance: the modulus of the steel at the operating temperature is not in the
+            paper (Table 3 gives one value; that of bearing steels rises by a few percent
+            from 20 C to -175 C), the two Hertz solutions differ by about 1 % and the
+            groove radii carry their manufacturing tolerance. The diagnosis's form
+            tolerances use it. Used by the dynamics and by its static start alike.
     """
 
     race_contact_damping_ratio: float = 0.05
@@ -416,12 +424,16 @@ class ModelOptions(_Validated):
     free_tilt: bool = False
     max_penetration: float = 50.0e-6
     hertz_method: str = "exact"
+    inner_stiffness_scale: float = 1.0
+    outer_stiffness_scale: float = 1.0
 
     def _validate(self) -> None:
         check_range("model.race_contact_damping_ratio", self.race_contact_damping_ratio, 0.0, 2.0)
         check_range("model.inner_ring_mass", self.inner_ring_mass, 1e-4, 1e3, unit="kg")
         check_range("model.inner_ring_inertia", self.inner_ring_inertia, 1e-10, 1e2, unit="kg m^2")
         check_range("model.max_penetration", self.max_penetration, 1e-6, 1e-3, unit="m")
+        check_range("model.inner_stiffness_scale", self.inner_stiffness_scale, 0.5, 2.0)
+        check_range("model.outer_stiffness_scale", self.outer_stiffness_scale, 0.5, 2.0)
         if self.hertz_method not in ("exact", "hamrock_brewe"):
             raise ValueError(f"model.hertz_method = {self.hertz_method!r}; allowed 'exact' or 'hamrock_brewe'")
 

@@ -109,8 +109,9 @@ def _pure_thrust(spec, Fa):
     gamma = dw * math.cos(a0) / g.pitch_diameter
     e = effective_modulus(mt.rings.elastic_modulus, mt.rings.poisson_ratio,
                           mt.balls.elastic_modulus, mt.balls.poisson_ratio)
-    Ki = ball_race_constants(dw, g.f_inner, gamma, "inner", e, hot.model.hertz_method).K
-    Ko = ball_race_constants(dw, g.f_outer, gamma, "outer", e, hot.model.hertz_method).K
+    mo = hot.model
+    Ki = ball_race_constants(dw, g.f_inner, gamma, "inner", e, mo.hertz_method).K * mo.inner_stiffness_scale
+    Ko = ball_race_constants(dw, g.f_outer, gamma, "outer", e, mo.hertz_method).K * mo.outer_stiffness_scale
     Kn = (Ki ** (-2.0 / 3.0) + Ko ** (-2.0 / 3.0)) ** -1.5
     Z = g.n_balls
     rhs = Fa / (Z * Kn * A ** 1.5)
@@ -133,14 +134,22 @@ WIDE_POCKETS = {"cage.pocket_clearance": 0.6e-3}  # pockets out of reach of the 
     pytest.param({}, 2000.0, id="default-2000N"),
     # the other contact law (Hamrock-Brewe constants) in the dynamics and its start alike
     pytest.param({**WIDE_POCKETS, "model.hertz_method": "hamrock_brewe"}, 2000.0, id="hamrock-brewe-2000N"),
+    # contact stiffness factors, one per race (the diagnosis's contact-law tolerance)
+    pytest.param({**WIDE_POCKETS, "model.inner_stiffness_scale": 1.3, "model.outer_stiffness_scale": 0.8},
+                 2000.0, id="stiffness-scales-2000N"),
 ])
 def test_static_start_pure_thrust_closed_form(changes, Fa):
     spec = BearingSpec().replace(**changes) if changes else BearingSpec()
     op = OperatingPoint(0.0, Fa, 0.0)
     model = assemble(spec, op)
     ref = _pure_thrust(spec, Fa)
+    plain = _pure_thrust(BearingSpec().replace(**WIDE_POCKETS), Fa)
     if spec.model.hertz_method != "exact":  # the option changes the constants (K +1.1 % inner)
-        assert abs(ref["Ki"] / _pure_thrust(BearingSpec().replace(**WIDE_POCKETS), Fa)["Ki"] - 1.0) > 5e-3
+        assert abs(ref["Ki"] / plain["Ki"] - 1.0) > 5e-3
+    if spec.model.inner_stiffness_scale != 1.0:  # the load sharing is the scaled one
+        assert ref["Ki"] / plain["Ki"] == pytest.approx(1.3, rel=1e-12)
+        assert ref["Ko"] / plain["Ko"] == pytest.approx(0.8, rel=1e-12)
+        assert abs(ref["dx"] / plain["dx"] - 1.0) > 1e-3  # 270 x the tolerance on dx below
     # the Hertz constants in the kernel arrays are the ones computed independently here
     assert model.P[S.P["K_i"]] == pytest.approx(ref["Ki"], rel=1e-12)
     assert model.P[S.P["K_o"]] == pytest.approx(ref["Ko"], rel=1e-12)

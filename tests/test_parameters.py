@@ -82,6 +82,8 @@ def test_bad_traction_strips_rejected(strips):
     ("traction.slip_scale", 0.0, ("traction.slip_scale", "0", "[0.2, 5]")),
     ("traction.slip_scale", float("inf"), ("traction.slip_scale", "inf")),
     ("model.hertz_method", "hamrock", ("model.hertz_method", "'hamrock'", "'exact' or 'hamrock_brewe'")),
+    ("model.inner_stiffness_scale", 0.4, ("model.inner_stiffness_scale", "0.4", "[0.5, 2]")),
+    ("model.outer_stiffness_scale", 2.5, ("model.outer_stiffness_scale", "2.5", "[0.5, 2]")),
 ])
 def test_bad_form_options_rejected(path, value, fragments):
     _raises(lambda: BearingSpec().replace(**{path: value}), *fragments)
