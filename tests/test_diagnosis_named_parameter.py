@@ -94,11 +94,13 @@ def test_no_roll_off_leaves_the_estimate(tmp_path, monkeypatch):
     assert fit.sensor_cutoff_hz > 40000.0
     assert abs(fit.theta / plain.theta - 1.0) < 0.03
 
-    # the form allowance: the radial member scales the template by 1.1^2, the others not at all
+    # the form allowance: the radial member scales the template by 1.1^2, the others (the fake
+    # engine's defect term depends on the radial clearance alone) not at all
     shifts = member_shifts(points, cal, "race_defect", fit.theta, cache_dir=tmp_path / "cache")
-    assert set(shifts) == {"strips3", "pocket+10%", "guide+10%", "radial+10%"}
+    others = ("strips3", "pocket+10%", "guide+10%", "inner_K+2%", "outer_K+2%")
+    assert set(shifts) == {"radial+10%", *others}
     assert shifts["radial+10%"] == pytest.approx(1.1 ** -2 - 1.0, abs=0.02)
-    assert all(abs(shifts[n]) < 0.01 for n in ("strips3", "pocket+10%", "guide+10%"))
+    assert all(abs(shifts[n]) < 0.01 for n in others)
 
 
 def test_form_allowance_widens_each_end_in_quadrature_in_log():
@@ -183,7 +185,7 @@ def test_after_change_keeps_what_the_form_members_agree_on(tmp_path, monkeypatch
     _recording(tmp_path / "rec", 1e12)
     points, _ = compare.prepare_points(read_recording_set(tmp_path / "rec"), cache_dir=tmp_path / "cache")
     members = form_member_points(points, "race_defect", TRUE_DEPTH, cache_dir=tmp_path / "cache")
-    assert set(members) == {"nominal", "strips3", "pocket+10%", "guide+10%", "radial+10%"}
+    assert set(members) == {"nominal", "strips3", "pocket+10%", "guide+10%", "radial+10%", "inner_K+2%", "outer_K+2%"}
     extra, counts = after_change(points, "race_defect", members)
     # independent expectation: the accelerometer cells' magnitudes are linear in the depth
     # from 0 (all but the envelope lines, which the recording's noise compresses nonlinearly,

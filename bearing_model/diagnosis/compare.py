@@ -4,8 +4,8 @@ For every run the nominal model (7204AC + the run's overrides, at the run's ambi
 temperature) is simulated for ``STARTUP`` + the record length (capped at ``MAX_WINDOW``),
 and both records are reduced to the same cells (:mod:`.features`). Alongside the nominal run
 a small *form ensemble* is simulated at each point: the model with another traction
-integration (``traction.strips`` 3), clearances +10 % (pocket, guide, radial) and traction
-x0.85 / x1.15. It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the
+integration (``traction.strips`` 3), clearances +10 % (pocket, guide, radial), the inner and
+the outer race contact stiffness +2 % (``STIFFNESS_TOLERANCE``) and traction x0.85 / x1.15. It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the
 model-form uncertainty sigma_form of every cell, the root-sum-square departure of the members
 that are not calibrated (independent departures that a real bearing has all at once) (Kennedy & O'Hagan 2001: a discrepancy allowance, so that calibration does
 not have to absorb it), floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal|
@@ -47,7 +47,7 @@ from .features import FeatureSet, band_limits, extract_features
 from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
-__all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "ENSEMBLE", "PointData", "Calibration",
+__all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE", "PointData", "Calibration",
            "point_label", "prepare_points", "calibrate", "calibrated_cells", "predict", "cell_z", "choose_roles",
            "cell_values", "form_floor", "residual"]
 
@@ -65,12 +65,18 @@ RADIAL_PRIOR_SD = 0.05
 SPEED_DC = ("cage_speed", "stationary", "DC")
 #: cells masked by the y-probe runout nuisance (not scored)
 MASKED_CELLS = {("cage_y", "cage", 1), ("cage_orbit", "cage", 1), ("cage_orbit", "cage", -1)}
+#: contact-law tolerance: the load-deflection constant K of the inner and of the outer race
+#: contacts, each within +/- this fraction (parameters.ModelOptions.inner_stiffness_scale: the
+#: steel's modulus at -175 C is not in the paper; the Hertz solutions differ by ~1 %)
+STIFFNESS_TOLERANCE = 0.02
 #: form ensemble (dotted path -> value or ("x", factor)); the two traction members give the sensitivity
 ENSEMBLE = (
     ("strips3", {"traction.strips": 3}),
     ("pocket+10%", {"cage.pocket_clearance": ("x", 1.10)}),
     ("guide+10%", {"cage.guide_clearance": ("x", 1.10)}),
     ("radial+10%", {"geometry.radial_clearance": ("x", 1.10)}),
+    ("inner_K+2%", {"model.inner_stiffness_scale": ("x", 1.0 + STIFFNESS_TOLERANCE)}),
+    ("outer_K+2%", {"model.outer_stiffness_scale": ("x", 1.0 + STIFFNESS_TOLERANCE)}),
     ("traction0.85", {"traction.scale": ("x", 0.85)}),
     ("traction1.15", {"traction.scale": ("x", 1.15)}),
 )

@@ -10,8 +10,8 @@ template changes with it: a race defect's little, a waviness's, a misalignment's
 ball-diameter variation's by 7-60 % (measured below), through the clearances and the
 traction integration. So the interval is widened by that dependence, propagated as in
 Kennedy & O'Hagan (2001): for every non-traction member m of the form ensemble
-(``compare.ENSEMBLE``: traction integration, pocket, guide and radial clearance, each one
-standard deviation of the form tolerance), the engine is run at the fitted theta with the
+(``compare.ENSEMBLE``: traction integration, pocket, guide and radial clearance, inner and
+outer race contact stiffness, each one standard deviation of the form tolerance), the engine is run at the fitted theta with the
 member's change (one run per point; the member's nominal run is already cached), and theta
 is refitted on the member's own template and nominal (a one-rung template through 0 and the
 same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a

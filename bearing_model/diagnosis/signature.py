@@ -86,8 +86,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, TRACTION_PRIOR_SD, Calibration, PointData,
-                      cell_gains, cell_values, form_floor, predict, residual, scored_mask)
+from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, STIFFNESS_TOLERANCE, TRACTION_PRIOR_SD,
+                      Calibration, PointData, cell_gains, cell_values, form_floor, predict, residual, scored_mask)
 from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "ensure_chaos", "group_test", "null_replicates", "fit_null",
@@ -298,6 +298,9 @@ NULL_SEED = 20261216
 NULL_CLEARANCE = 0.10      #: pocket, guide and radial clearance: x U(1 - c, 1 + c)
 NULL_TRACTION = 0.15       #: traction.scale: x U(1 - c, 1 + c)
 NULL_STRIPS = (3, 5)       #: traction integration points, drawn with equal probability
+#: contact law: inner and outer race stiffness (ModelOptions.inner/outer_stiffness_scale),
+#: each x U(1 - c, 1 + c), drawn independently (compare.STIFFNESS_TOLERANCE)
+NULL_STIFFNESS = STIFFNESS_TOLERANCE
 NULL_GAIN_SD = 0.02        #: sensor gain error [-]
 NULL_OFFSET_SD = 20e-6     #: probe offset [m]
 NULL_RUNOUT = (0.3e-6, 0.8e-6)  #: y-probe runout amplitude at 1x cage [m]
@@ -311,13 +314,16 @@ def null_spec(spec, k: int):
 
 
 def _null_spec(spec, rng):
-    c, tr = NULL_CLEARANCE, NULL_TRACTION
+    c, tr, ks = NULL_CLEARANCE, NULL_TRACTION, NULL_STIFFNESS
     return spec.replace(**{
         "traction.strips": int(rng.choice(NULL_STRIPS)),
         "cage.pocket_clearance": spec.cage.pocket_clearance * rng.uniform(1 - c, 1 + c),
         "cage.guide_clearance": spec.cage.guide_clearance * rng.uniform(1 - c, 1 + c),
         "geometry.radial_clearance": spec.geometry.radial_clearance * rng.uniform(1 - c, 1 + c),
         "traction.scale": spec.traction.scale * rng.uniform(1 - tr, 1 + tr),
+        # drawn after the others, so that their draws are those of the replicates before
+        "model.inner_stiffness_scale": spec.model.inner_stiffness_scale * rng.uniform(1 - ks, 1 + ks),
+        "model.outer_stiffness_scale": spec.model.outer_stiffness_scale * rng.uniform(1 - ks, 1 + ks),
     })
 
 
@@ -399,7 +405,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
                "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
                                                   for p in points for e in eids
                                                   for r in p.templates.get(e, []))).hexdigest(),
-               "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_GAIN_SD, NULL_OFFSET_SD,
+               "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_STIFFNESS, NULL_GAIN_SD, NULL_OFFSET_SD,
                        NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
     key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
