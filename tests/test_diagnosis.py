@@ -230,6 +230,38 @@ def test_feature_noise_level_matches_white_noise():
     assert np.mean(lv) == pytest.approx(expect, rel=0.2)
 
 
+def test_band_noise_level_is_carried_through_the_noise_subtraction():
+    """A 2-8 kHz band that is 14 % bearing and 86 % sensor noise (the benchmark's accelerometers
+    at 10,000 r/min): the recorded band RMS minus the stated white noise's power is unbiased,
+    and the noise level reported for it matches its scatter over 200 records (measured, not
+    from the formula), which is about 3 x the scatter of the recorded RMS itself (the level
+    reported until 2026-12-23)."""
+    from bearing_model.diagnosis.compare import _measured_features
+    from bearing_model.diagnosis.features import _band_rms
+    from bearing_model.diagnosis.recording import Run
+
+    rng = np.random.default_rng(3)
+    fs, n, nr, a_s = 50000.0, 10000, 0.3, 0.06
+    t = np.arange(n) / fs
+    f = np.linspace(2100.0, 7900.0, 40)  # the bearing's part: 40 tones of a_s RMS in all
+    cell = ("outer_ring_accel_z", "stationary", "band:2000-8000Hz")
+    vals, sigs, tot = [], [], []
+    for _ in range(200):
+        ph = rng.uniform(0.0, 2 * math.pi, f.size)
+        x = a_s * math.sqrt(2.0 / f.size) * np.cos(2 * math.pi * f[:, None] * t + ph[:, None]).sum(0)
+        x = x + nr * rng.standard_normal(n)
+        run = Run("r", t, {"outer_ring_accel_z": x, "shaft_speed": np.full(n, 1047.0),
+                           "cage_speed": np.full(n, 420.0)}, {}, {}, {}, {"outer_ring_accel_z": nr}, [], None, None)
+        feats, _ = _measured_features(run, 10, 420.0)
+        vals.append(feats.value[cell])
+        sigs.append(feats.sigma[cell])
+        tot.append(_band_rms(x - x.mean(), fs, 2000.0, 8000.0))
+    emp = np.std(vals, ddof=1)
+    assert np.mean(vals) == pytest.approx(a_s, rel=0.05)
+    assert emp > 2.0 * np.std(tot, ddof=1)
+    assert np.median(sigs) == pytest.approx(emp, rel=0.3)
+
+
 def test_benjamini_hochberg():
     p = np.array([0.001, 0.008, 0.039, 0.041, 0.042, 0.06, 0.074, 0.205, 0.212, 0.216])
     assert benjamini_hochberg(p, 0.05).tolist() == [True, True] + [False] * 8
@@ -347,15 +379,19 @@ def test_end_to_end_out_of_catalogue_gets_a_shared_correction_labelled_as_fitted
     than no correction (its cross-validation error is below the uncorrected one) and lowers
     the training points' located NRMSE."""
     from bearing_model.diagnosis import diagnose
-    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+    from bearing_model.diagnosis.benchmark import DEFAULT_OPS, CaseSpec, generate_case
 
-    # 2.5 x the benchmark's amplitude: located at p < 1e-18 at 20,000 r/min (at 0.6 um two of
-    # the seeds 14-16 are answered "none" with these five points, three of them training)
-    rec = generate_case(CaseSpec("outside", 15, "out_of_catalogue", 1.5e-6, OPS4), tmp_path / "rec",
+    # 2.5 x the benchmark's amplitude, at the benchmark's six points: located at p < 1e-17 at
+    # 20,000 r/min. A correction is trained where the training points show the effect: with
+    # OPS4 the one 20,000 r/min point is held out, and this seed's mismatch is then located
+    # on one training cell only (the correction's support is empty; until 2026-12-23 the
+    # noise-dominated 2-8 kHz bands at 10,000 r/min were located too, compare.band_sigma)
+    rec = generate_case(CaseSpec("outside", 15, "out_of_catalogue", 1.5e-6, DEFAULT_OPS), tmp_path / "rec",
                         cache_dir=cache, workers=2)
     assert rec["C4"]
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
     assert v["verdict"] == "unexplained" and v["effect"] is None and v["located"]
+    assert sum(d["role"] == "train" for d in v["located"]) >= 2
     d = v["discrepancy"]
     assert d["label"] == "fitted correction term, not a named physical effect"
     assert len(d["support"]) == 1 and d["loo_weighted_sse"] < d["loo_weighted_sse_uncorrected"]

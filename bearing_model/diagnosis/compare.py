@@ -47,7 +47,7 @@ from .features import FeatureSet, band_limits, extract_features
 from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
-__all__ = ["MAX_WINDOW", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE", "PointData", "Calibration",
+__all__ = ["MAX_WINDOW", "band_sigma", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE", "PointData", "Calibration",
            "point_label", "prepare_points", "calibrate", "calibrated_cells", "predict", "cell_z", "choose_roles",
            "cell_values", "form_floor", "residual"]
 
@@ -202,12 +202,16 @@ def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[F
             continue
         band = band_limits(cell[2]) if cell[1] == "stationary" else None
         if band is not None:
-            # remove the white-noise power that falls in the band (noise_rms known)
+            # remove the white-noise power that falls in the band (noise_rms known), and carry
+            # the noise level of the recorded RMS through the subtraction (band_sigma)
             lo, hi = band
             nb2 = nr * nr * (hi - lo) / (0.5 * fs.meta["fs"])
-            fs.value[cell] = math.sqrt(max(float(np.real(fs.value[cell])) ** 2 - nb2, 0.0))
             floor = nr * math.sqrt((hi - lo) / (0.5 * fs.meta["fs"])) / math.sqrt(2.0 * t.size * (hi - lo) / fs.meta["fs"])
-        elif cell[1] == "stationary":
+            a_tot = float(np.real(fs.value[cell]))
+            fs.value[cell] = math.sqrt(max(a_tot ** 2 - nb2, 0.0))
+            fs.sigma[cell] = band_sigma(a_tot, fs.value[cell], max(fs.sigma[cell], floor))
+            continue
+        if cell[1] == "stationary":
             floor = nr / math.sqrt(t.size)
         elif ch == "cage_orbit":
             floor = nr * fac * (math.sqrt(2.0) if cell[2] == "fwd1" else 1.0)
@@ -215,6 +219,29 @@ def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[F
             floor = 2.0 * nr * fac
         fs.sigma[cell] = max(fs.sigma[cell], floor)
     return fs, warn
+
+
+def band_sigma(a_tot: float, a_sig: float, sig_tot: float) -> float:
+    """Noise level of a band RMS after its white-noise power is removed [channel unit].
+
+    ``a_tot``: the recorded band RMS, ``sig_tot`` its noise level (4-block batch means, floored
+    at the white noise's own), ``a_sig = sqrt(max(a_tot^2 - P_noise, 0))`` the RMS left for the
+    bearing. The subtraction is done on the power, whose noise level is
+    sigma_P = 2 a_tot sig_tot (delta method); through the square root that is
+    sigma_P / (2 a_sig), which grows as the bearing's share of the band falls, so a band the
+    sensor noise dominates scores as what it is, a weak measurement of the bearing. Where
+    a_sig is within the power's resolution (a_sig^2 < sigma_P) the expansion fails; the level
+    is held at sigma_P / (2 sqrt(a_sig^2 + sigma_P)), sqrt(sigma_P) / 2 at a_sig = 0 (the
+    amplitude the recorded power cannot tell from no signal). Never below ``sig_tot``: with
+    no noise power removed (a_sig = a_tot) it is ``sig_tot``.
+    Until 2026-12-23 ``sig_tot`` was used as it was: at 10,000 r/min, where the 2-8 kHz band of
+    the benchmark's accelerometers is 5-10 % bearing and the rest noise, a band measured as 0
+    against a nominal 0.05 m/s^2 scored z = -8 on sig_tot = 0.0047 m/s^2 (control_5030).
+    """
+    sig_p = 2.0 * a_tot * sig_tot
+    if sig_p <= 0.0:
+        return sig_tot
+    return max(sig_tot, sig_p / (2.0 * math.sqrt(a_sig * a_sig + sig_p)))
 
 
 def _point_inputs(run: Run) -> tuple[BearingSpec, OperatingPoint, float]:

@@ -8,7 +8,8 @@ p-values (two-sided, per cell):
   non-centrality 2|c_pred|^2 / sigma_tot^2 under "model + noise" (Rice);
 * DC and band cells: (m - pred) / sqrt(sigma_meas^2 + sigma_form^2) against Student t with
   the Welch-Satterthwaite degrees of freedom (sigma_meas is a 4-block batch-means estimate,
-  3 degrees of freedom; sigma_form is taken as known): 3 when the measurement noise
+  3 degrees of freedom, for a band carried through the removal of the sensor noise's power,
+  :func:`.compare.band_sigma`; sigma_form is taken as known): 3 when the measurement noise
   dominates, tending to the normal when the model-form allowance does.
 
 Benjamini & Hochberg (JRSS-B 57:289, 1995) at level ``q`` over all scored cells of all

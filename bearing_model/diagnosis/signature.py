@@ -397,7 +397,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     # cells) and on this module's tolerances: cached beside the engine runs
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
-               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 3,
+               "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 4,
                # each candidate's profile grid spans its bounds: a catalogue edit is a new null
                "bounds": [list(effect(e).bounds) for e in eids],
                "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
