@@ -109,10 +109,10 @@ def test_member_departures_count_once_in_the_covariance():
     assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0
 
 
-def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldout_null: float = 0.0,
+def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null: float = 0.0,
                 loo_null: float = -50.0):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
-    ``deltas``, a null of mean ``null_mean`` for all, held-out / left-out gains ``gains`` (one
+    ``deltas``, a null of mean ``null_mean`` for all (or {id: mean}, 1 for the others), held-out / left-out gains ``gains`` (one
     value for both or a pair; the leave-one-point-out gain is that of the two training points),
     the null replicates' held-out gains spread about ``heldout_null`` and their
     leave-one-point-out gains about ``loo_null`` (sd 3 each)."""
@@ -131,7 +131,8 @@ def _route_with(monkeypatch, deltas: dict, null_mean: float, gains: dict, heldou
                             np.linspace(1.0, 0.1, 10), cells) for e in eids]
 
     rng = np.random.default_rng(3)
-    null = {e: null_mean * rng.chisquare(1, 200) for e in ids}
+    scale = null_mean if isinstance(null_mean, dict) else {}
+    null = {e: scale.get(e, 1.0 if scale else null_mean) * rng.chisquare(1, 200) for e in ids}
     monkeypatch.setattr(catalogue, "compute_templates", lambda *a, **k: None)
     monkeypatch.setattr(S, "ensure_chaos", lambda *a, **k: None)
     monkeypatch.setattr(S, "group_test", group_test)
@@ -169,6 +170,30 @@ def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypat
     assert v.verdict == "none" and not located
     v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0}, heldout_null=-20.0)
     assert v.verdict == "named" and v.effect == "gravity" and located
+
+
+def test_the_signature_route_names_by_the_information_criterion_among_the_passing(monkeypatch):
+    """Two candidates pass: ball_diameter_variation with Delta 340 on a null of mean 5, and
+    thermal_contraction with Delta 170 on a null of mean 1 (so its p is the smaller: 170 / 1
+    against 340 / 5 null means out). The route detects by p and selects by Delta chi^2, as the
+    cell route selects by Delta BIC: ball_diameter_variation is named (standard set
+    2026-12-23: ball_diameter_variation_1013, Delta 338 against 174, was named
+    thermal_contraction by the smaller p). Within 6 of each other they are ambiguous."""
+    nulls = {"ball_diameter_variation": 5.0, "thermal_contraction": 1.0}
+    deltas = {"ball_diameter_variation": 340.0, "thermal_contraction": 170.0}
+    ok = {"ball_diameter_variation": 5.0, "thermal_contraction": 5.0}
+    v, _, info = _route_with(monkeypatch, deltas, nulls, ok, heldout_null=-20.0)
+    fits = {f.id: f for f in v.fits}
+    assert fits["thermal_contraction"].passes and fits["ball_diameter_variation"].passes
+    assert fits["thermal_contraction"].signature_p < fits["ball_diameter_variation"].signature_p
+    assert v.verdict == "named" and v.effect == "ball_diameter_variation"
+    assert "next passing thermal_contraction" in v.reason
+    from bearing_model.diagnosis import catalogue
+
+    monkeypatch.setattr(catalogue, "_separating", lambda *a: "the measurement that separates them")
+    v, _, info = _route_with(monkeypatch, {"ball_diameter_variation": 174.0, "thermal_contraction": 170.0},
+                             nulls, ok, heldout_null=-20.0)
+    assert v.verdict == "ambiguous" and set(info["tied"]) == {"ball_diameter_variation", "thermal_contraction"}
 
 
 def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):

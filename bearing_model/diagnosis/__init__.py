@@ -52,8 +52,9 @@ Signature route (:func:`.signature.signature_route`), when the rules above give 
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
 the catalogue), its fitted value improves the held-out points more than it improves the
 null replicates' held-out points (bootstrap p < 0.1) and its leave-one-point-out fits
-improve the left-out points. ``named``: the smallest p leads the next passing one by a
-decade; ``ambiguous`` otherwise; ``unexplained`` when none passes but some candidate's
+improve the left-out points. ``named``: the passing candidate of largest Delta chi^2 leads
+the next passing one by >= 6 (one parameter each: the cell route's Delta BIC rule); ``ambiguous``
+otherwise; ``unexplained`` when none passes but some candidate's
 p-value is below the threshold (a mismatch is located along its template, and the fit along
 it does not carry to the points it was not fitted on); ``none`` otherwise. The located
 cells are then the ones that carry the largest shares of the candidates' statistics (marked
@@ -65,7 +66,7 @@ Quick use::
     v = diagnose("recordings/", "out/")      # writes out/verdict.json and out/report.md
     v["verdict"], v["effect"], v["parameter"]
 
-Cost: per operating point one nominal run and six form-ensemble runs of 0.1 s (start-up
+Cost: per operating point one nominal run and eight form-ensemble runs of 0.1 s (start-up
 0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder), for
 every strong candidate one run per training point (at its leave-one-point-out estimate) and
 one or two per refinement; when the signature route runs, three runs per point for every

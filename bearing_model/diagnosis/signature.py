@@ -542,8 +542,6 @@ def heldout_pvalue(observed: float, null_gains: np.ndarray) -> float | None:
 
 # --- the signature route of the verdict -------------------------------------------------------
 
-#: a named candidate's -log10 p must exceed the next passing one's by this much, else ambiguous
-SIGNATURE_MARGIN = 1.0
 #: cells reported as "located" for a signature verdict (largest shares of Delta)
 SIGNATURE_CELLS = 8
 
@@ -557,14 +555,20 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) more than it
     improves the null replicates' held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the
     leave-one-training-point-out fits improve the left-out points more than the same fold
-    estimates improve the null replicates' (the same level). A candidate below the
+    estimates improve the null replicates' (the same level). Of the passing candidates the
+    one of largest Delta chi^2 is named when it leads the next by ``catalogue.STRONG_BIC``,
+    else they are ambiguous: the p-value detects, the information criterion selects (until
+    2026-12-23 the smallest p was named when it led by a decade; p-values far below the
+    threshold are extrapolations of each candidate's own fitted null and ranked
+    ball_diameter_variation_1013 of the standard set, Delta 338, behind thermal_contraction,
+    Delta 174). A candidate below the
     p threshold whose fits do not validate still locates a mismatch: with no candidate
     passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
     :class:`.catalogue.Verdict` "named" / "ambiguous" / "unexplained" / "none" whose fits
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
     the named or tied candidates, or of the significant ones) and a dict for the report."""
-    from .catalogue import (EFFECT_IDS, Fit, Verdict, _separating, compute_templates, effect, jackknife_widen,
-                            ladder_jobs, profile_interval)
+    from .catalogue import (EFFECT_IDS, STRONG_BIC, Fit, Verdict, _separating, compute_templates, effect,
+                            jackknife_widen, ladder_jobs, profile_interval)
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
@@ -654,15 +658,20 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         if not held:
             why += "; with fewer than 4 operating points no point is held out, and this route names nothing"
         return Verdict("none", None, fits, why), [], dict(info, reason=why)
+    # detected by the calibrated p, selected by the information criterion: every candidate has
+    # one parameter, so the order of Delta chi^2 (``delta_bic`` of these fits) is that of BIC
+    passing.sort(key=lambda f: f.delta_bic, reverse=True)
     best = passing[0]
-    lp = lambda f: -math.log10(max(f.signature_p, 1e-300))  # noqa: E731
-    tied = [f for f in passing[1:] if lp(f) > lp(best) - SIGNATURE_MARGIN]
+    tied = [f for f in passing[1:] if f.delta_bic > best.delta_bic - STRONG_BIC]
     located = cells_of([best] + tied)
     why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
-           f"(bootstrap null of {info['replicates']} replicates), held-out gain {best.heldout_gain:.1f}{_hp(best)}, "
-           f"leave-one-point-out gain {best.loo_gain:.1f}{_hp(best, 'loo_p')}")
+           f"(bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, held-out gain "
+           f"{best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain {best.loo_gain:.1f}{_hp(best, 'loo_p')}")
+    if len(passing) > 1 and not tied:
+        why += f"; next passing {passing[1].id}: Delta chi^2 {passing[1].delta_bic:.1f} (p {passing[1].signature_p:.2g})"
     if tied:
-        why += f"; tied within {SIGNATURE_MARGIN:g} decade: {', '.join(f'{t.id} p {t.signature_p:.2g}' for t in tied)}"
+        why += (f"; tied within Delta chi^2 {STRONG_BIC:g}: "
+                + ", ".join(f"{t.id} Delta chi^2 {t.delta_bic:.1f} (p {t.signature_p:.2g})" for t in tied))
     info = dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
     if tied:
         return (Verdict("ambiguous", None, fits, why, info["tied"], _separating(points, cal, best, tied[0])),
