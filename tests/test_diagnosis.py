@@ -250,8 +250,8 @@ def test_band_noise_level_is_carried_through_the_noise_subtraction():
         ph = rng.uniform(0.0, 2 * math.pi, f.size)
         x = a_s * math.sqrt(2.0 / f.size) * np.cos(2 * math.pi * f[:, None] * t + ph[:, None]).sum(0)
         x = x + nr * rng.standard_normal(n)
-        run = Run("r", t, {"outer_ring_accel_z": x, "shaft_speed": np.full(n, 1047.0),
-                           "cage_speed": np.full(n, 420.0)}, {}, {}, {}, {"outer_ring_accel_z": nr}, [], None, None)
+        run = Run("r", t, {"outer_ring_accel_z": x}, {}, {}, {"shaft_speed_rpm": 10000.0}, {"outer_ring_accel_z": nr},
+                  [], None, None)
         feats, _ = _measured_features(run, 10, 420.0)
         vals.append(feats.value[cell])
         sigs.append(feats.sigma[cell])
