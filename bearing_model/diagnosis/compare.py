@@ -5,10 +5,11 @@ temperature) is simulated for ``STARTUP`` + the record length (capped at ``MAX_W
 and both records are reduced to the same cells (:mod:`.features`). Alongside the nominal run
 a small *form ensemble* is simulated at each point: the model with another traction
 integration (``traction.strips`` 3), clearances +10 % (pocket, guide, radial), the inner and
-the outer race contact stiffness +2 % (``STIFFNESS_TOLERANCE``) and traction x0.85 / x1.15. It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the
-model-form uncertainty sigma_form of every cell, the root-sum-square departure of the members
-that are not calibrated (independent departures that a real bearing has all at once) (Kennedy & O'Hagan 2001: a discrepancy allowance, so that calibration does
-not have to absorb it), floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal|
+the outer race contact stiffness +2 % (``STIFFNESS_TOLERANCE``) and traction x0.85 / x1.15.
+It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the model-form
+uncertainty sigma_form of every cell, the root-sum-square departure of the members that are
+not calibrated (independent departures that a real bearing has all at once) (Kennedy &
+O'Hagan 2001: a discrepancy allowance, so that calibration does not have to absorb it), floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal|
 for the mean cage speed: it is set by the kinematics to a fraction of a percent, and a 5 %
 floor would hide every slip change).
 
@@ -47,7 +48,8 @@ from .features import FeatureSet, band_limits, extract_features
 from .recording import Run, operating_point_for_run, spec_for_run
 from .simcache import STARTUP, simulate_channels
 
-__all__ = ["MAX_WINDOW", "band_sigma", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE", "PointData", "Calibration",
+__all__ = ["MAX_WINDOW", "band_sigma", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE",
+           "PointData", "Calibration",
            "point_label", "prepare_points", "calibrate", "calibrated_cells", "predict", "cell_z", "choose_roles",
            "cell_values", "form_floor", "residual"]
 

@@ -11,8 +11,8 @@ ball-diameter variation's by 7-60 % (measured below), through the clearances and
 traction integration. So the interval is widened by that dependence, propagated as in
 Kennedy & O'Hagan (2001): for every non-traction member m of the form ensemble
 (``compare.ENSEMBLE``: traction integration, pocket, guide and radial clearance, inner and
-outer race contact stiffness, each one standard deviation of the form tolerance), the engine is run at the fitted theta with the
-member's change (one run per point; the member's nominal run is already cached), and theta
+outer race contact stiffness, each one standard deviation of the form tolerance), the engine
+is run at the fitted theta with the member's change (one run per point; the member's nominal run is already cached), and theta
 is refitted on the member's own template and nominal (a one-rung template through 0 and the
 same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a
 member's ratio r_m = theta_m / theta_0 is a scale error of the template, so the allowance is

@@ -405,8 +405,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
                "templates": hashlib.sha1(b"".join(np.ascontiguousarray(r[1]).tobytes() + repr(r[0]).encode()
                                                   for p in points for e in eids
                                                   for r in p.templates.get(e, []))).hexdigest(),
-               "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_STIFFNESS, NULL_GAIN_SD, NULL_OFFSET_SD,
-                       NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
+               "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_STIFFNESS, NULL_GAIN_SD,
+                       NULL_OFFSET_SD, NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
     key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     f = cache / f"null-{key}.json"
@@ -561,8 +561,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     2026-12-23 the smallest p was named when it led by a decade; p-values far below the
     threshold are extrapolations of each candidate's own fitted null and ranked
     ball_diameter_variation_1013 of the standard set, Delta 338, behind thermal_contraction,
-    Delta 174). A candidate below the
-    p threshold whose fits do not validate still locates a mismatch: with no candidate
+    Delta 174). A candidate below the p threshold whose fits do not validate still locates a
+    mismatch: with no candidate
     passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
     :class:`.catalogue.Verdict` "named" / "ambiguous" / "unexplained" / "none" whose fits
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
