@@ -83,7 +83,7 @@ numba kernels (``@njit(cache=True)``, float64)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -412,10 +412,15 @@ def contact_constants_from_radii(r1x: float, r1y: float, r2x: float, r2y: float,
 
 
 def ball_race_constants(Dw: float, f: float, gamma: float, race: str, E_star: float,
-                        method: str = "exact") -> ContactConstants:
-    """Hertz constants of a ball-race contact (see :func:`ball_race_curvature`)."""
+                        method: str = "exact", stiffness_scale: float = 1.0) -> ContactConstants:
+    """Hertz constants of a ball-race contact (see :func:`ball_race_curvature`).
+
+    ``stiffness_scale`` s multiplies the load-deflection constant only, Q = s K delta^1.5
+    (``ModelOptions.inner_stiffness_scale`` / ``outer_stiffness_scale``); the semi-axes at a
+    given load are kept."""
     rho_x, rho_y = _ball_race_rho(Dw, f, gamma, race)
-    return contact_constants(rho_x, rho_y, E_star, method)
+    c = contact_constants(rho_x, rho_y, E_star, method)
+    return c if stiffness_scale == 1.0 else replace(c, K=c.K * stiffness_scale)
 
 
 def ball_pocket_constants(Dw: float, Dp: float, E_star: float, method: str = "exact"

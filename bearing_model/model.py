@@ -9,7 +9,7 @@ computed at the operating temperature (:mod:`bearing_model.thermal`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -97,11 +97,8 @@ def assemble(spec: BearingSpec, op: OperatingPoint, mode: str = "load",
                              m.balls.elastic_modulus, m.balls.poisson_ratio)
     e_cr = effective_modulus(m.cage.elastic_modulus, m.cage.poisson_ratio,
                              m.rings.elastic_modulus, m.rings.poisson_ratio)
-    ci = ball_race_constants(dw, g.f_inner, gamma, "inner", e_rb, mo.hertz_method)
-    co = ball_race_constants(dw, g.f_outer, gamma, "outer", e_rb, mo.hertz_method)
-    # ModelOptions.inner/outer_stiffness_scale: Q = s K delta^1.5 (the ellipse at a load kept)
-    ci = replace(ci, K=ci.K * mo.inner_stiffness_scale)
-    co = replace(co, K=co.K * mo.outer_stiffness_scale)
+    ci = ball_race_constants(dw, g.f_inner, gamma, "inner", e_rb, mo.hertz_method, mo.inner_stiffness_scale)
+    co = ball_race_constants(dw, g.f_outer, gamma, "outer", e_rb, mo.hertz_method, mo.outer_stiffness_scale)
     cp = ball_pocket_constants(dw, dw + c.pocket_clearance, e_cb, mo.hertz_method)
     if law is None:
         law = default_traction_law()

@@ -264,9 +264,12 @@ class _Model:
         for j, d in enumerate(self.Dw):
             if d not in cache:
                 gam = d * math.cos(self.alpha0) / self.dm
-                ci = ball_race_constants(d, self.r_gi / d, gam, "inner", E_star, spec.model.hertz_method)
-                co = ball_race_constants(d, self.r_go / d, gam, "outer", E_star, spec.model.hertz_method)
-                cache[d] = (ci.K * spec.model.inner_stiffness_scale, co.K * spec.model.outer_stiffness_scale)
+                mo = spec.model
+                ci = ball_race_constants(d, self.r_gi / d, gam, "inner", E_star, mo.hertz_method,
+                                         mo.inner_stiffness_scale)
+                co = ball_race_constants(d, self.r_go / d, gam, "outer", E_star, mo.hertz_method,
+                                         mo.outer_stiffness_scale)
+                cache[d] = (ci.K, co.K)
             Ki[j], Ko[j] = cache[d]
         self.Ki, self.Ko = Ki, Ko
         # mass is conserved on cooling: from the assembly-temperature diameters (density is
