@@ -268,6 +268,34 @@ def test_benjamini_hochberg():
     assert not benjamini_hochberg(np.linspace(0.2, 1.0, 50), 0.05).any()
 
 
+def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
+    """check_explains keeps a name whose fit leaves fewer cells located than the nominal
+    model (the benchmark's right names: 3 of 7, none of 12, none of none) and turns
+    "unexplained" one that leaves as many or more (race_defect on a strong out-of-catalogue
+    waviness: 24 of 22), or that creates discoveries where there were none; other verdicts
+    are left alone."""
+    from types import SimpleNamespace as NS
+
+    from bearing_model.diagnosis.catalogue import Verdict
+    from bearing_model.diagnosis.pipeline import check_explains
+
+    def found(n):
+        return NS(discoveries=[{"p": 1e-6}] * n)
+
+    named = Verdict("named", "race_defect", [], "race_defect: Delta BIC 1504")
+    for n0, n1 in ((7, 3), (12, 0), (0, 0), (1, 0)):
+        v, demoted = check_explains(named, found(n0), found(n1))
+        assert v is named and not demoted
+    for n0, n1 in ((22, 24), (14, 14), (0, 1)):
+        v, demoted = check_explains(named, found(n0), found(n1))
+        assert demoted and v.verdict == "unexplained" and v.effect is None
+        assert f"{n1} cells are located against {n0}" in v.reason and "race_defect" in v.reason
+    v, demoted = check_explains(named, found(5), None)
+    assert v is named and not demoted
+    amb = Verdict("ambiguous", None, [], "tied", ["gas_drag", "traction_change"])
+    assert check_explains(amb, found(3), found(5)) == (amb, False)
+
+
 def test_shared_support_is_chosen_by_all_cells_together():
     """Three cells of four points each follow the same law y = a_c x^2 with their own a_c; on
     its own the noisiest cell's four points are predicted best by a constant (it holds a
@@ -400,6 +428,28 @@ def test_end_to_end_out_of_catalogue_gets_a_shared_correction_labelled_as_fitted
         assert used <= set(d["support"])
     tr = v["nrmse"]["per_role"]["train"]["located"]
     assert tr["after"] < tr["before"]
+
+
+def test_end_to_end_strong_out_of_catalogue_effect_is_not_named_race_defect(tmp_path, cache):
+    """The out-of-catalogue waviness at 3 um, 5 x the benchmark's amplitude: race_defect
+    passes the selection rules (it explains part of the 2-8 kHz band and the orders near
+    2 Z), and was named until 2026-12-23 (seed 15: 22 cells located, 24 with it fitted).
+    A name whose fit leaves as many cells located as the nominal model is not an
+    explanation (pipeline.check_explains): the answer is "unexplained"."""
+    from bearing_model.diagnosis import diagnose
+    from bearing_model.diagnosis.benchmark import DEFAULT_OPS, CaseSpec, generate_case
+
+    rec = generate_case(CaseSpec("outside3", 15, "out_of_catalogue", 3e-6, DEFAULT_OPS), tmp_path / "rec",
+                        cache_dir=cache, workers=2)
+    assert rec["C4"]
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
+    assert v["verdict"] == "unexplained" and v["effect"] is None and v["parameter"] is None
+    chk = v["explains_check"]
+    assert chk["effect"] == "race_defect" and not chk["kept"]
+    assert chk["located_after"] >= chk["located_before"] > 0
+    assert "race_defect" in [c["id"] for c in v["candidates"] if c["passes"]]
+    assert "does not explain" in v["reason"]
+    assert v["discrepancy"]["label"] == "fitted correction term, not a named physical effect"
 
 
 def test_truth_is_drawn_again_when_the_effect_closes_the_cage_guide_clearance_cold():

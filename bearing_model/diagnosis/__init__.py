@@ -45,8 +45,12 @@ operating-point-out chi^2 gain is positive and it explains >= 20 % of the locate
 chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
 several passing candidates within 6 (the report names the measurement that separates the
 leading two); ``none``: no cell survives the false-discovery control (candidates are then
-not fitted), or the discoveries sit at a single operating point only (not systematic); ``unexplained``: cells are located but no candidate passes; a sparse-regression
-correction of the located cells is then fitted and reported as a fitted term.
+not fitted), or the discoveries sit at a single operating point only (not systematic);
+``unexplained``: cells are located but no candidate passes; a sparse-regression correction
+of the located cells is then fitted and reported as a fitted term. A ``named`` verdict of
+either route whose fitted effect leaves as many cells located as the nominal model did, or
+more (at least one), is turned ``unexplained`` (:func:`.pipeline.check_explains`): it adds
+as much mismatch as it removes.
 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over

@@ -94,6 +94,34 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     return out
 
 
+def check_explains(v, loc, after) -> tuple:
+    """``(verdict, demoted)``: a ``named`` verdict kept when its fitted effect reduces the
+    located mismatch, else turned ``unexplained``.
+
+    ``loc``: the discoveries against the calibrated nominal model; ``after``: those against
+    the model with the named effect fitted (the 'after' prediction of the report), both by
+    :func:`.locate.locate` over the training and held-out points. An effect that explains the
+    mismatch leaves fewer cells located than the nominal did; one that leaves as many or more
+    (and at least one) adds, where it predicts its own signature, as much mismatch as it
+    removes, and the catalogue does not explain the recording. Measured (2026-12-23) on the
+    30 named verdicts of the standard and fresh benchmark sets, all of them right: discoveries
+    after / before of 0/0 in 8, otherwise at most 3/7, 2/4, 2/5 and 1/2; on the
+    out-of-catalogue effect (outer-raceway waviness of order 2 Z + 3) at 3 um, 5 x the
+    benchmark's amplitude, named race_defect until then: 16/14 and 24/22 (seed 15, five and
+    six points), 22/20, 24/21, 19/18, 17/17 (four fresh seeds). At 6 um it does not catch
+    race_defect (37/39 and four fresh seeds 31/32 to 39/44; benchmarks/DIAGNOSIS_RESULTS.md).
+    """
+    if v.verdict != "named" or after is None:
+        return v, False
+    n0, n1 = len(loc.discoveries), len(after.discoveries)
+    if n1 == 0 or n1 < n0:
+        return v, False
+    why = (f"{v.effect} was selected ({v.reason}), but with it fitted {n1} cells are located against {n0} "
+           "with the nominal model: it adds as much mismatch as it removes, and the catalogue does not "
+           "explain the recording")
+    return dataclasses.replace(v, verdict="unexplained", effect=None, reason=why), True
+
+
 def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: bool = True,
              signature: bool = True, workers: int | None = None) -> dict:
     """Diagnose the recording set in ``folder``; write ``verdict.json`` (and the report) to ``out_dir``.
@@ -204,6 +232,18 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             + ("relative shifts " + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
                + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]" if shifts else
                "none (the refit on the nominal form's own template is 0, or its runs stopped)"))
+    after = locate(points, cal, extra=extra) if extra is not None else None
+    checked = None if v.verdict != "named" or after is None else {
+        "effect": v.effect, "located_before": len(loc.discoveries), "located_after": len(after.discoveries),
+        # discoveries with the effect fitted in cells the nominal model matched
+        "located_after_new": len({(d["operating_point"], cell_of(d)) for d in after.discoveries}
+                                 - {(d["operating_point"], cell_of(d)) for d in loc.discoveries})}
+    v, demoted = check_explains(v, loc, after)
+    if checked is not None:
+        checked["kept"] = not demoted
+    if demoted:
+        say(f"  {v.reason}")
+        extra, after_info, interval_notes, after = None, None, [], None
     disc = None
     if v.verdict == "unexplained":
         from .discrepancy import fit_discrepancy
@@ -214,11 +254,11 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                  else [cell_of(d) for d in sorted(sig_located, key=lambda d: -d.get("share_of_delta", 0.0))])
         disc = fit_discrepancy(points, cal, cells)
         extra = disc.get("extra")
+        after = locate(points, cal, extra=extra) if extra is not None else None
     # the located cells of either route (the signature route's are cells of training points;
     # the NRMSE's "located" row counts the same cells at every point)
     all_cells = loc.located_cells(("train", "heldout")) | {cell_of(d) for d in sig_located}
     nr = nrmse_table(points, cal, extra, all_cells)
-    after = locate(points, cal, extra=extra) if extra is not None else None
     located = [{"channel": d["channel"], "frame": d["frame"], "order": d["order"],
                 "operating_point": d["operating_point"], "role": d["role"], "p": d["p"]} for d in loc.discoveries]
     located += sig_located
@@ -246,6 +286,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "nrmse": {"per_role": nr, "gain_located": held.get("located", {}).get("gain"),
                   "worst_channel_change": (min((d["gain"] for k, d in held.items() if k != "located"), default=None))},
         "located_after_fit": None if after is None else len(after.discoveries),
+        # the named effect's check of :func:`check_explains` (None when nothing was named)
+        "explains_check": checked,
         "after_prediction": after_info,
         "warnings": warns,
         "wall_time_s": time.time() - t0,
