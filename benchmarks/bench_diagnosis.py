@@ -24,7 +24,9 @@ import sys
 import time
 from pathlib import Path
 
-from bearing_model.diagnosis.benchmark import CaseSpec, case_list, format_table, run_benchmark, score_cases
+from bearing_model.diagnosis.benchmark import (OUTSIDE_THETA, CaseSpec, case_list, format_table, run_benchmark,
+                                               score_cases)
+from bearing_model.diagnosis.catalogue import EFFECT_IDS
 
 
 def main(argv=None) -> int:
@@ -35,6 +37,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=1, help="seeds per effect and severity")
     ap.add_argument("--control-seed", type=int, default=None, help="first control seed (fresh controls)")
     ap.add_argument("--seed", type=int, default=1000, help="first seed of the effect cases")
+    ap.add_argument("--effects", default=None,
+                    help="catalogue effects of the effect cases, comma-separated, or 'none' (default: all)")
+    ap.add_argument("--outside", type=int, default=2, help="number of seeds of the effect outside the catalogue")
+    ap.add_argument("--outside-severities", type=float, nargs="+", default=None, metavar="M",
+                    help="amplitudes [m] of the effect outside the catalogue, each at every seed (default 0.6e-6)")
     ap.add_argument("--quick", action="store_true", help="4 cases: 2 effects, 1 control, 1 outside the catalogue")
     ap.add_argument("--report", action="store_true", help="write the Markdown report of every case")
     ap.add_argument("--rescore", action="store_true", help="only re-score <out>/rows.jsonl and print the table")
@@ -51,7 +58,18 @@ def main(argv=None) -> int:
                  "raceway_waviness", 0.5e-6), CaseSpec("control_q", 13, None),
                  CaseSpec("outside_q", 14, "out_of_catalogue", 0.6e-6)]
     else:
-        cases = case_list(n_controls=a.controls, seeds_per=a.seeds, control_seed0=a.control_seed, seed0=a.seed)
+        effects = EFFECT_IDS
+        if a.effects is not None:
+            effects = () if a.effects.strip().lower() == "none" else tuple(e.strip() for e in a.effects.split(",") if e.strip())
+            bad = [e for e in effects if e not in EFFECT_IDS]
+            if bad:
+                ap.error(f"--effects: {', '.join(bad)} not in the catalogue ({', '.join(EFFECT_IDS)}, or none)")
+        thetas = tuple(a.outside_severities) if a.outside_severities else (OUTSIDE_THETA,)
+        bad = [t for t in thetas if not 0.0 < t <= 20e-6]
+        if bad:
+            ap.error(f"--outside-severities: {bad[0]:g} m outside (0, 2e-05] m")
+        cases = case_list(n_controls=a.controls, seeds_per=a.seeds, effects=effects, n_out=a.outside,
+                          control_seed0=a.control_seed, seed0=a.seed, out_thetas=thetas)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.workers is None and a.scheduler is None:

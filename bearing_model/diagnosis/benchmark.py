@@ -118,6 +118,10 @@ SEVERITIES = {
 }
 
 
+#: amplitude [m] of the benchmark's out-of-catalogue effect (outer waviness of order 2 Z + 3)
+OUTSIDE_THETA = 0.6e-6
+
+
 @dataclass
 class CaseSpec:
     """One benchmark case."""
@@ -130,10 +134,13 @@ class CaseSpec:
 
 
 def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_out: int = 2,
-              control_seed0: int | None = None, seed0: int = 1000) -> list:
+              control_seed0: int | None = None, seed0: int = 1000, out_thetas=(OUTSIDE_THETA,)) -> list:
     """The full benchmark: every effect at two severities x ``seeds_per`` seeds, controls, out-of-catalogue.
 
-    ``control_seed0`` starts the control seeds elsewhere (fresh controls for a rule change)."""
+    ``control_seed0`` starts the control seeds elsewhere (fresh controls for a rule change).
+    ``out_thetas``: amplitudes [m] of the out-of-catalogue waviness, each at every one of the
+    ``n_out`` seeds (named ``outside_<seed>`` with one amplitude, ``outside_<seed>_a<amplitude>``
+    with several)."""
     out = []
     s = seed0
     for eid in effects:
@@ -147,7 +154,9 @@ def case_list(n_controls: int = 30, seeds_per: int = 1, effects=EFFECT_IDS, n_ou
         cs += 1
     s = max(s, cs) if control_seed0 is None else s
     for _ in range(n_out):
-        out.append(CaseSpec(f"outside_{s}", s, "out_of_catalogue", 0.6e-6))
+        for th in out_thetas:
+            out.append(CaseSpec(f"outside_{s}" if len(out_thetas) == 1 else f"outside_{s}_a{th:g}", s,
+                                "out_of_catalogue", th))
         s += 1
     return out
 
