@@ -270,26 +270,32 @@ def test_benjamini_hochberg():
 
 def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
     """check_explains keeps a name whose fit leaves fewer cells located than the nominal
-    model (the benchmark's right names: 3 of 7, none of 12, none of none) and turns
-    "unexplained" one that leaves as many or more (race_defect on a strong out-of-catalogue
-    waviness: 24 of 22), or that creates discoveries where there were none; other verdicts
-    are left alone."""
+    model and less evidence in them (the benchmark's right names: 3 of 7 cells, none of 12,
+    none of none); it turns "unexplained" one that leaves as many cells or more (race_defect
+    on a strong out-of-catalogue waviness: 24 of 22), that creates discoveries where there
+    were none, or that leaves fewer cells with more evidence (the waviness at 6 um: 38 of
+    40 cells, evidence 1260 against 774); other verdicts are left alone."""
     from types import SimpleNamespace as NS
 
     from bearing_model.diagnosis.catalogue import Verdict
-    from bearing_model.diagnosis.pipeline import check_explains
+    from bearing_model.diagnosis.pipeline import check_explains, mismatch_evidence
 
-    def found(n):
-        return NS(discoveries=[{"p": 1e-6}] * n)
+    def found(n, p=1e-6):
+        return NS(discoveries=[{"p": p}] * n)
 
+    assert mismatch_evidence(found(3, 1e-4)) == pytest.approx(12.0)
     named = Verdict("named", "race_defect", [], "race_defect: Delta BIC 1504")
-    for n0, n1 in ((7, 3), (12, 0), (0, 0), (1, 0)):
-        v, demoted = check_explains(named, found(n0), found(n1))
+    for before, after in ((found(7), found(3)), (found(12), found(0)), (found(0), found(0)),
+                          (found(2, 1e-10), found(1, 1e-6))):
+        v, demoted = check_explains(named, before, after)
         assert v is named and not demoted
-    for n0, n1 in ((22, 24), (14, 14), (0, 1)):
-        v, demoted = check_explains(named, found(n0), found(n1))
+    for before, after in ((found(22), found(24)), (found(14), found(14)), (found(0), found(1)),
+                          (found(40, 1e-8), found(38, 1e-12))):
+        v, demoted = check_explains(named, before, after)
+        n0, n1 = len(before.discoveries), len(after.discoveries)
         assert demoted and v.verdict == "unexplained" and v.effect is None
         assert f"{n1} cells are located against {n0}" in v.reason and "race_defect" in v.reason
+        assert f"{mismatch_evidence(after):.1f} against {mismatch_evidence(before):.1f}" in v.reason
     v, demoted = check_explains(named, found(5), None)
     assert v is named and not demoted
     amb = Verdict("ambiguous", None, [], "tied", ["gas_drag", "traction_change"])

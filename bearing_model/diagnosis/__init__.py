@@ -49,8 +49,8 @@ not fitted), or the discoveries sit at a single operating point only (not system
 ``unexplained``: cells are located but no candidate passes; a sparse-regression correction
 of the located cells is then fitted and reported as a fitted term. A ``named`` verdict of
 either route whose fitted effect leaves as many cells located as the nominal model did, or
-more (at least one), is turned ``unexplained`` (:func:`.pipeline.check_explains`): it adds
-as much mismatch as it removes.
+more (at least one), or as much evidence in them (the sum of -log10 p) or more, is turned
+``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch as it removes.
 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over

@@ -94,6 +94,11 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     return out
 
 
+def mismatch_evidence(located) -> float:
+    """Evidence of a located mismatch: the sum over its discoveries of -log10 p [-]."""
+    return float(sum(-math.log10(max(d["p"], 1e-300)) for d in located.discoveries))
+
+
 def check_explains(v, loc, after) -> tuple:
     """``(verdict, demoted)``: a ``named`` verdict kept when its fitted effect reduces the
     located mismatch, else turned ``unexplained``.
@@ -101,24 +106,32 @@ def check_explains(v, loc, after) -> tuple:
     ``loc``: the discoveries against the calibrated nominal model; ``after``: those against
     the model with the named effect fitted (the 'after' prediction of the report), both by
     :func:`.locate.locate` over the training and held-out points. An effect that explains the
-    mismatch leaves fewer cells located than the nominal did; one that leaves as many or more
-    (and at least one) adds, where it predicts its own signature, as much mismatch as it
-    removes, and the catalogue does not explain the recording. Measured (2026-12-23) on the
-    30 named verdicts of the standard and fresh benchmark sets, all of them right: discoveries
-    after / before of 0/0 in 8, otherwise at most 3/7, 2/4, 2/5 and 1/2; on the
-    out-of-catalogue effect (outer-raceway waviness of order 2 Z + 3) at 3 um, 5 x the
-    benchmark's amplitude, named race_defect until then: 16/14 and 24/22 (seed 15, five and
-    six points), 22/20, 24/21, 19/18, 17/17 (four fresh seeds). At 6 um it does not catch
-    race_defect (37/39 and four fresh seeds 31/32 to 39/44; benchmarks/DIAGNOSIS_RESULTS.md).
+    mismatch leaves fewer cells located than the nominal did, and less evidence in them
+    (:func:`mismatch_evidence`). One that leaves as many cells or more (at least one), or as
+    much evidence or more, adds where it predicts its own signature as much mismatch as it
+    removes: the catalogue does not explain the recording. Both are judged at their null
+    point, no reduction.
+
+    Measured (2026-12-23) on the 30 named verdicts of the standard and fresh benchmark sets,
+    all of them right: after / before of 0/0 in 8; otherwise at most 3/7, 2/4, 2/5, 1/2 cells,
+    and evidence ratios of at most 0.65 (gravity_1020, 9.6 against 14.8), 0.49 and 0.38. On
+    the out-of-catalogue effect (outer-raceway waviness of order 2 Z + 3), named race_defect
+    until then: at 3 um, 5 x the benchmark's amplitude, cells 16/14 and 24/22 (seed 15, five
+    and six points) and 22/20, 24/21, 19/18, 17/17 (four fresh seeds), evidence ratios
+    0.96-1.18; at 6 um cells 37/39, 38/40, 39/44, 32/34, 31/32 (fewer) but evidence ratios
+    1.36-2.25 (the cells it adds carry 662-1214 of it). benchmarks/DIAGNOSIS_RESULTS.md.
     """
     if v.verdict != "named" or after is None:
         return v, False
     n0, n1 = len(loc.discoveries), len(after.discoveries)
-    if n1 == 0 or n1 < n0:
+    if n1 == 0:
+        return v, False
+    e0, e1 = mismatch_evidence(loc), mismatch_evidence(after)
+    if n1 < n0 and e1 < e0:
         return v, False
     why = (f"{v.effect} was selected ({v.reason}), but with it fitted {n1} cells are located against {n0} "
-           "with the nominal model: it adds as much mismatch as it removes, and the catalogue does not "
-           "explain the recording")
+           f"with the nominal model, with evidence (sum of -log10 p) {e1:.1f} against {e0:.1f}: it adds as much "
+           "mismatch as it removes, and the catalogue does not explain the recording")
     return dataclasses.replace(v, verdict="unexplained", effect=None, reason=why), True
 
 
@@ -237,7 +250,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "effect": v.effect, "located_before": len(loc.discoveries), "located_after": len(after.discoveries),
         # discoveries with the effect fitted in cells the nominal model matched
         "located_after_new": len({(d["operating_point"], cell_of(d)) for d in after.discoveries}
-                                 - {(d["operating_point"], cell_of(d)) for d in loc.discoveries})}
+                                 - {(d["operating_point"], cell_of(d)) for d in loc.discoveries}),
+        "evidence_before": mismatch_evidence(loc), "evidence_after": mismatch_evidence(after)}
     v, demoted = check_explains(v, loc, after)
     if checked is not None:
         checked["kept"] = not demoted
