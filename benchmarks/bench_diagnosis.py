@@ -60,7 +60,8 @@ def main(argv=None) -> int:
     else:
         effects = EFFECT_IDS
         if a.effects is not None:
-            effects = () if a.effects.strip().lower() == "none" else tuple(e.strip() for e in a.effects.split(",") if e.strip())
+            names = a.effects.strip()
+            effects = () if names.lower() == "none" else tuple(e.strip() for e in names.split(",") if e.strip())
             bad = [e for e in effects if e not in EFFECT_IDS]
             if bad:
                 ap.error(f"--effects: {', '.join(bad)} not in the catalogue ({', '.join(EFFECT_IDS)}, or none)")

@@ -280,26 +280,32 @@ def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
     from bearing_model.diagnosis.catalogue import Verdict
     from bearing_model.diagnosis.pipeline import check_explains, mismatch_evidence
 
-    def found(n, p=1e-6):
-        return NS(discoveries=[{"p": p}] * n)
+    def found(n, p=1e-6, point="20000rpm/1000N"):
+        return NS(discoveries=[{"p": p, "channel": "outer_ring_accel_y", "frame": "cage", "order": k,
+                                "operating_point": point} for k in range(n)])
 
     assert mismatch_evidence(found(3, 1e-4)) == pytest.approx(12.0)
     named = Verdict("named", "race_defect", [], "race_defect: Delta BIC 1504")
     for before, after in ((found(7), found(3)), (found(12), found(0)), (found(0), found(0)),
                           (found(2, 1e-10), found(1, 1e-6))):
-        v, demoted = check_explains(named, before, after)
-        assert v is named and not demoted
+        v, fig = check_explains(named, before, after)
+        assert v is named and fig["kept"]
     for before, after in ((found(22), found(24)), (found(14), found(14)), (found(0), found(1)),
                           (found(40, 1e-8), found(38, 1e-12))):
-        v, demoted = check_explains(named, before, after)
+        v, fig = check_explains(named, before, after)
         n0, n1 = len(before.discoveries), len(after.discoveries)
-        assert demoted and v.verdict == "unexplained" and v.effect is None
+        assert not fig["kept"] and v.verdict == "unexplained" and v.effect is None
         assert f"{n1} cells are located against {n0}" in v.reason and "race_defect" in v.reason
         assert f"{mismatch_evidence(after):.1f} against {mismatch_evidence(before):.1f}" in v.reason
-    v, demoted = check_explains(named, found(5), None)
-    assert v is named and not demoted
+        assert (fig["located_before"], fig["located_after"]) == (n0, n1)
+        assert fig["evidence_after"] == mismatch_evidence(after)
+    # the figures count the discoveries in cells the nominal model matched
+    assert check_explains(named, found(3), found(2, point="15000rpm/1000N"))[1]["located_after_new"] == 2
+    assert check_explains(named, found(3), found(2))[1]["located_after_new"] == 0
+    v, fig = check_explains(named, found(5), None)
+    assert v is named and fig is None
     amb = Verdict("ambiguous", None, [], "tied", ["gas_drag", "traction_change"])
-    assert check_explains(amb, found(3), found(5)) == (amb, False)
+    assert check_explains(amb, found(3), found(5)) == (amb, None)
 
 
 def test_shared_support_is_chosen_by_all_cells_together():

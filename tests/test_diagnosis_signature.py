@@ -112,10 +112,10 @@ def test_member_departures_count_once_in_the_covariance():
 def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null: float = 0.0,
                 loo_null: float = -50.0):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
-    ``deltas``, a null of mean ``null_mean`` for all (or {id: mean}, 1 for the others), held-out / left-out gains ``gains`` (one
-    value for both or a pair; the leave-one-point-out gain is that of the two training points),
-    the null replicates' held-out gains spread about ``heldout_null`` and their
-    leave-one-point-out gains about ``loo_null`` (sd 3 each)."""
+    ``deltas``, a null of mean ``null_mean`` for all (or {id: mean}, 1 for the others),
+    held-out / left-out gains ``gains`` (one value for both or a pair; the leave-one-point-out
+    gain is that of the two training points), the null replicates' held-out gains spread
+    about ``heldout_null`` and their leave-one-point-out gains about ``loo_null`` (sd 3 each)."""
     from bearing_model.diagnosis import catalogue
 
     class P:  # only what the route reads besides the replaced functions

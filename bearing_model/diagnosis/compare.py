@@ -9,9 +9,10 @@ the outer race contact stiffness +2 % (``STIFFNESS_TOLERANCE``) and traction x0.
 It gives (a) the sensitivity of every cell to ``traction.scale`` and (b) the model-form
 uncertainty sigma_form of every cell, the root-sum-square departure of the members that are
 not calibrated (independent departures that a real bearing has all at once) (Kennedy &
-O'Hagan 2001: a discrepancy allowance, so that calibration does not have to absorb it), floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal|
-for the mean cage speed: it is set by the kinematics to a fraction of a percent, and a 5 %
-floor would hide every slip change).
+O'Hagan 2001: a discrepancy allowance, so that calibration does not have to absorb it),
+floored at ``FORM_FLOOR`` x |nominal| (``SPEED_DC_FLOOR`` x |nominal| for the mean cage
+speed: it is set by the kinematics to a fraction of a percent, and a 5 % floor would hide
+every slip change).
 
 Calibrated on the training runs only (so that a held-out point cannot be absorbed):
 

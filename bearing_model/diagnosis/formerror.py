@@ -12,9 +12,9 @@ traction integration. So the interval is widened by that dependence, propagated 
 Kennedy & O'Hagan (2001): for every non-traction member m of the form ensemble
 (``compare.ENSEMBLE``: traction integration, pocket, guide and radial clearance, inner and
 outer race contact stiffness, each one standard deviation of the form tolerance), the engine
-is run at the fitted theta with the member's change (one run per point; the member's nominal run is already cached), and theta
-is refitted on the member's own template and nominal (a one-rung template through 0 and the
-same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a
+is run at the fitted theta with the member's change (one run per point; the member's nominal
+run is already cached), and theta is refitted on the member's own template and nominal (a
+one-rung template through 0 and the same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a
 member's ratio r_m = theta_m / theta_0 is a scale error of the template, so the allowance is
 multiplicative: L = sqrt(sum_m ln(r_m)^2) (root-sum-square: the truth departs in all members
 at once, as for sigma_form of a cell; a ratio <= 0, a member that flips the sign, counts as

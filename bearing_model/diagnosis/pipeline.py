@@ -100,8 +100,11 @@ def mismatch_evidence(located) -> float:
 
 
 def check_explains(v, loc, after) -> tuple:
-    """``(verdict, demoted)``: a ``named`` verdict kept when its fitted effect reduces the
-    located mismatch, else turned ``unexplained``.
+    """``(verdict, figures)``: a ``named`` verdict kept when its fitted effect reduces the
+    located mismatch, else turned ``unexplained``. ``figures`` (``verdict.json``'s
+    ``explains_check``; None when nothing named was checked): the effect, the cells located
+    before and after, those after in cells the nominal model matched, the evidence before and
+    after, and ``kept``.
 
     ``loc``: the discoveries against the calibrated nominal model; ``after``: those against
     the model with the named effect fitted (the 'after' prediction of the report), both by
@@ -122,17 +125,19 @@ def check_explains(v, loc, after) -> tuple:
     1.36-2.25 (the cells it adds carry 662-1214 of it). benchmarks/DIAGNOSIS_RESULTS.md.
     """
     if v.verdict != "named" or after is None:
-        return v, False
+        return v, None
     n0, n1 = len(loc.discoveries), len(after.discoveries)
-    if n1 == 0:
-        return v, False
     e0, e1 = mismatch_evidence(loc), mismatch_evidence(after)
-    if n1 < n0 and e1 < e0:
-        return v, False
+    key = lambda d: (d["operating_point"], cell_of(d))  # noqa: E731
+    fig = {"effect": v.effect, "located_before": n0, "located_after": n1,
+           "located_after_new": len({key(d) for d in after.discoveries} - {key(d) for d in loc.discoveries}),
+           "evidence_before": e0, "evidence_after": e1, "kept": n1 == 0 or (n1 < n0 and e1 < e0)}
+    if fig["kept"]:
+        return v, fig
     why = (f"{v.effect} was selected ({v.reason}), but with it fitted {n1} cells are located against {n0} "
            f"with the nominal model, with evidence (sum of -log10 p) {e1:.1f} against {e0:.1f}: it adds as much "
            "mismatch as it removes, and the catalogue does not explain the recording")
-    return dataclasses.replace(v, verdict="unexplained", effect=None, reason=why), True
+    return dataclasses.replace(v, verdict="unexplained", effect=None, reason=why), fig
 
 
 def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: bool = True,
@@ -246,16 +251,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]" if shifts else
                "none (the refit on the nominal form's own template is 0, or its runs stopped)"))
     after = locate(points, cal, extra=extra) if extra is not None else None
-    checked = None if v.verdict != "named" or after is None else {
-        "effect": v.effect, "located_before": len(loc.discoveries), "located_after": len(after.discoveries),
-        # discoveries with the effect fitted in cells the nominal model matched
-        "located_after_new": len({(d["operating_point"], cell_of(d)) for d in after.discoveries}
-                                 - {(d["operating_point"], cell_of(d)) for d in loc.discoveries}),
-        "evidence_before": mismatch_evidence(loc), "evidence_after": mismatch_evidence(after)}
-    v, demoted = check_explains(v, loc, after)
-    if checked is not None:
-        checked["kept"] = not demoted
-    if demoted:
+    v, checked = check_explains(v, loc, after)
+    if checked is not None and not checked["kept"]:
         say(f"  {v.reason}")
         extra, after_info, interval_notes, after = None, None, [], None
     disc = None

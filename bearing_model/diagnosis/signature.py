@@ -562,8 +562,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     threshold are extrapolations of each candidate's own fitted null and ranked
     ball_diameter_variation_1013 of the standard set, Delta 338, behind thermal_contraction,
     Delta 174). A candidate below the p threshold whose fits do not validate still locates a
-    mismatch: with no candidate
-    passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
+    mismatch: with no candidate passing, the verdict is then "unexplained". Returns ``(verdict, located, info)``: a
     :class:`.catalogue.Verdict` "named" / "ambiguous" / "unexplained" / "none" whose fits
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
     the named or tied candidates, or of the significant ones) and a dict for the report."""
@@ -668,7 +667,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
            f"(bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, held-out gain "
            f"{best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain {best.loo_gain:.1f}{_hp(best, 'loo_p')}")
     if len(passing) > 1 and not tied:
-        why += f"; next passing {passing[1].id}: Delta chi^2 {passing[1].delta_bic:.1f} (p {passing[1].signature_p:.2g})"
+        nxt = passing[1]
+        why += f"; next passing {nxt.id}: Delta chi^2 {nxt.delta_bic:.1f} (p {nxt.signature_p:.2g})"
     if tied:
         why += (f"; tied within Delta chi^2 {STRONG_BIC:g}: "
                 + ", ".join(f"{t.id} Delta chi^2 {t.delta_bic:.1f} (p {t.signature_p:.2g})" for t in tied))
