@@ -14,23 +14,24 @@ Kennedy & O'Hagan (2001): for every non-traction member m of the form ensemble
 outer race contact stiffness, each one standard deviation of the form tolerance), the engine
 is run at the fitted theta with the member's change (one run per point; the member's nominal
 run is already cached), and theta is refitted on the member's own template and nominal (a
-one-rung template through 0 and the same chi^2 profile as the cell route). With theta_0 the same refit for the nominal form, a
-member's ratio r_m = theta_m / theta_0 is a scale error of the template, so the allowance is
-multiplicative: L = sqrt(sum_m ln(r_m)^2) (root-sum-square: the truth departs in all members
-at once, as for sigma_form of a cell; a ratio <= 0, a member that flips the sign, counts as
-a decade, ``MAX_LOG_SHIFT``), and each end of the interval moves out in ln|theta| to
-sqrt(l^2 + (1.645 L)^2), l its own distance from ln|theta| (an end already across 0 stays;
-inside the effect's bounds). Ratios carry the allowance over to the whole-signature route's
-estimate, whose own estimator is the GLS fit; a multiplicative allowance never puts a named
-effect's interval across 0. Last, each end is moved in to the last value at which the
-bearing of some member (the nominal form or one tolerance) still passes the engine's parameter
-check at every point's operating temperature (:func:`clip_to_admissible`): a recording of a
-running bearing excludes the values at which none of them could run. Of the catalogue this
-binds thermal_contraction alone: the cage's contraction closes the 0.4 mm cage-guide clearance
-at -175 C at 8.11e-5 1/K (8.81e-5 with the guide +10 % member), inside its bounds (0,
-1.5e-4). On the benchmark's four thermal_contraction cases of the standard and fifth seed
-sets (2026-12-20) the two at 8e-5 end at 8.81e-5 instead of 1.01e-4 and 1.5e-4 and still
-cover the truth; the two at 4e-5, and the four verdicts and estimates, are unchanged.
+one-rung template through 0 and the same chi^2 profile as the cell route). With theta_0 the
+same refit for the nominal form, a member's ratio r_m = theta_m / theta_0 is a scale error
+of the template, so the allowance is multiplicative: L = sqrt(sum_m ln(r_m)^2)
+(root-sum-square: the truth departs in all members at once, as for sigma_form of a cell; a
+ratio <= 0, a member that flips the sign, counts as a decade, ``MAX_LOG_SHIFT``), and each
+end of the interval moves out in ln|theta| to sqrt(l^2 + (1.645 L)^2), l its own distance
+from ln|theta| (an end already across 0 stays; inside the effect's bounds). Ratios carry the
+allowance over to the whole-signature route's estimate, whose own estimator is the GLS fit;
+a multiplicative allowance never puts a named effect's interval across 0. Last, each end is
+moved in to the last value at which the bearing of some member (the nominal form or one
+tolerance) still passes the engine's parameter check at every point's operating temperature
+(:func:`clip_to_admissible`): a recording of a running bearing excludes the values at which
+none of them could run. Of the catalogue this binds thermal_contraction alone: the cage's
+contraction closes the 0.4 mm cage-guide clearance at -175 C at 8.11e-5 1/K (8.81e-5 with
+the guide +10 % member), inside its bounds (0, 1.5e-4). On the benchmark's four
+thermal_contraction cases of the standard and fifth seed sets (2026-12-20) the two at 8e-5
+end at 8.81e-5 instead of 1.01e-4 and 1.5e-4 and still cover the truth; the two at 4e-5, and
+the four verdicts and estimates, are unchanged.
 
 Measured on the benchmark's named cases (2026-12-17, RSS of the relative shifts): race_defect
 2-3 %, raceway_waviness 7-9 %, ball_diameter_variation 21-60 %, misalignment 16-32 %,
