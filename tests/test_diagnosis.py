@@ -331,6 +331,28 @@ def test_shared_support_is_chosen_by_all_cells_together():
     assert sup == () and loo == loo0 and not np.any(xis)
 
 
+def test_a_cell_the_shared_support_predicts_worse_than_nothing_is_left_uncorrected():
+    """Two cells follow y = a_c x^2 and choose the support x^2; a third holds only an
+    alternating error, which an x^2 fit without each point predicts worse than no correction
+    (asserted first). With the opt-out that cell gets no coefficient and the summed
+    cross-validation error counts it uncorrected; the support and the other cells' fits are
+    those of the fit without the opt-out."""
+    from bearing_model.diagnosis.discrepancy import _loo_error, shared_support_loo
+
+    x = np.array([1.0, 1.2, 1.5, 2.0])
+    X = np.column_stack([np.ones(4), x, x * x])
+    good = [(X, ac * x * x, np.ones(4)) for ac in (1.0, -2.0)]
+    flip = (X, 0.05 * np.array([1.0, -1.0, 1.0, -1.0]), np.ones(4))
+    own, none = _loo_error(*flip, [2]), float(np.sum(flip[1] ** 2))
+    assert own > none
+    sup0, xis0, loo0, empty0 = shared_support_loo(good + [flip], 1)
+    sup, xis, loo, empty = shared_support_loo(good + [flip], 1, opt_out=True)
+    assert sup == sup0 == (2,) and empty == empty0
+    assert np.count_nonzero(xis0[2]) == 1 and not np.any(xis[2])
+    np.testing.assert_array_equal(np.array(xis[:2]), np.array(xis0[:2]))
+    assert loo == pytest.approx(loo0 - own + none, rel=1e-12) and loo < loo0
+
+
 def test_best_subset_recovers_sparse_terms_and_declines_to_interpolate():
     """Noise-free data of two library terms: the cross-validated support is exactly those
     two (a superset predicts as well and loses the tie). Four points of a pure offset plus a

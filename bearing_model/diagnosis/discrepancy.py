@@ -51,6 +51,22 @@ scatter. (A level averaged over the form members in place of |c_nom| did worse: 
 "unexplained" the default leaves 6 uncorrected (empty support) and changes none for the
 worse; the per-cell fits had made 2 worse, 3 with a channel more than 5 % worse, and
 improved gas_drag_1007 by 65 %.
+
+Per-cell opt-out (2026-12-24). The shared support is chosen on the sum over the cells; a
+cell whose own leave-one-point-out error on it is not below its error without correction
+(the per-cell figures the report already listed) is then left uncorrected, the support
+staying as chosen. Measured on the cases of the out-of-catalogue effect answered
+"unexplained" with a non-empty support (the held-out located NRMSE gain, without -> with):
+seen while building it, outside_1023 0.15 -> 0.12, outside_13022 0.09 -> 0.09 (no cell opted
+out), outside_13023 -1.93 -> 0.21 (its friction channel had been 22 % worse on the held-out
+points), and at 3 um outside_41002 0.01 -> -0.02 and outside_41003 0.18 -> 0.16; blind, 8
+fresh seeds 42000-42007 at 0.6 um (5 with a support; 42006 empty, 42001 and 42002 answered
+"none"): 42000 0.03 -> 0.17, 42003 -0.21 -> 0.08, 42004 0.29 -> 0.26, 42005 -0.76 -> -0.76
+(no cell opted out; friction 15 % worse), 42007 0.32 -> 0.22. Over these 10: median 0.06 ->
+0.14, held-out points worse 3 -> 2, a channel more than 5 % worse 3 -> 2 (41002 and 42005,
+their own cross-validation keeps the cells that carry worst), at least 30 % with no channel
+5 % worse 1 -> 0 (42007). The cases with an empty support are unchanged.
+
 A support chosen per cell on four points is chosen by the noise. Four points are still few:
 the result is reported, with its cross-validation errors, as a description of the training
 residual that the held-out rows of the NRMSE table test, not as a validated model. pysindy
@@ -73,6 +89,9 @@ TERMS = ("1", "w_c/w_ref", "(w_c/w_ref)^2", "F_a/F_ref")
 FORMS = ("absolute", "relative")
 LIBRARY = TERMS + tuple("|c_nom|" if t == "1" else f"|c_nom|*{t}" for t in TERMS)
 W_REF = 600.0  #: [rad/s]
+#: a located cell whose own leave-one-point-out error on the shared support is not below its
+#: error without correction is left uncorrected (module doc)
+CELL_OPT_OUT = True
 F_REF = 1000.0  #: [N]
 
 
@@ -94,14 +113,17 @@ def _loo_error(X: np.ndarray, y: np.ndarray, w: np.ndarray, cols: list) -> float
     return float(err)
 
 
-def shared_support_loo(blocks: list, max_terms: int) -> tuple[tuple, list, float, float]:
+def shared_support_loo(blocks: list, max_terms: int, opt_out: bool = False) -> tuple[tuple, list, float, float]:
     """Group best-subset regression: one support (set of columns) shared by every block
     ``(X, y, w)`` of ``blocks`` (same columns), each block its own coefficients.
 
     Among the empty support and all supports of at most ``max_terms`` columns, the one with
     the least summed weighted leave-one-row-out error; ties go to the smaller support.
+    With ``opt_out``, a block whose own leave-one-row-out error on that support is not below
+    its error without correction keeps no coefficients (the support is chosen as without).
     Returns ``(support, xis, loo, loo_empty)``: the support, every block's coefficients
-    fitted on all its rows (zeros off the support), the support's summed leave-one-out error
+    fitted on all its rows (zeros off the support and for a block opted out), the summed
+    leave-one-out error of the blocks as corrected (an opted-out block counts its sum w y^2)
     and that of no correction, sum w y^2."""
     m = blocks[0][0].shape[1] if blocks else 0
     empty = float(sum(np.sum(w * y * y) for _, y, w in blocks))
@@ -115,6 +137,12 @@ def shared_support_loo(blocks: list, max_terms: int) -> tuple[tuple, list, float
     xis = []
     for X, y, w in blocks:
         xi = np.zeros(m)
+        if best_sup and opt_out:
+            own, none = _loo_error(X, y, w, list(best_sup)), float(np.sum(w * y * y))
+            if not own < none:
+                best += none - own
+                xis.append(xi)
+                continue
         if best_sup:
             xi[list(best_sup)] = _wls(X[:, list(best_sup)], y, w)
         xis.append(xi)
@@ -187,7 +215,8 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
     cols = [j for j in range(len(LIBRARY)) if FORMS[j // len(TERMS)] in forms]
     blocks = [(X[:, cols], y, w) for X, y, w in blocks]
     n_min = min((len(b[1]) for b in blocks), default=0)
-    support, xis, loo, loo0 = shared_support_loo(blocks, max(1, n_min - 3)) if blocks else ((), [], 0.0, 0.0)
+    support, xis, loo, loo0 = (shared_support_loo(blocks, max(1, n_min - 3), opt_out=CELL_OPT_OUT) if blocks
+                               else ((), [], 0.0, 0.0))
     terms = []
     lib = [LIBRARY[j] for j in cols]
     for cell, (X, y, w), xi_c in zip(fitted, blocks, xis):
@@ -197,7 +226,8 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
         terms.append({"cell": cell_name(cell), "coefficients": dict(zip(LIBRARY, map(float, xi))),
                       "expression": f"Delta|{cell_name(cell)}| = {expr}",
                       "loo_weighted_sse": _loo_error(X, y, w, list(support)),
-                      "loo_weighted_sse_uncorrected": float(np.sum(w * y * y))})
+                      "loo_weighted_sse_uncorrected": float(np.sum(w * y * y)),
+                      "corrected": bool(np.any(xi))})
         if not np.any(xi):
             continue
         for p in points:

@@ -234,14 +234,18 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               f"Solver: {d['solver']}; library: {', '.join(d['library'])}.", ""]
         sup = ", ".join(d.get("support") or []) or "none (no term predicts a left-out training point better than no correction)"
         L += [f"One scaling law shared by the located cells, each cell with its own coefficient: {sup}. It is "
-              "chosen by leave-one-training-point-out cross-validation summed over the cells (noise-weighted "
-              f"squared error {d.get('loo_weighted_sse', float('nan')):.3g}; without any correction "
+              "chosen by leave-one-training-point-out cross-validation summed over the cells, and a cell whose "
+              "left-out points it predicts no better than no correction is left uncorrected (noise-weighted "
+              f"squared error of the cells as corrected {d.get('loo_weighted_sse', float('nan')):.3g}; "
+              "without any correction "
               f"{d.get('loo_weighted_sse_uncorrected', float('nan')):.3g}); per cell below, the same figures. "
               "|c_nom| is the cell's calibrated nominal amplitude at the point. The held-out rows of the NRMSE "
               "table below show whether it carries to the points it was not fitted on.", ""]
         for tt in d["terms"]:
+            left = (" -- left uncorrected: the shared law does not predict this cell's left-out points better "
+                    "than no correction" if d.get("support") and not tt.get("corrected", True) else "")
             L.append(f"- {tt['expression']} (cross-validation {tt['loo_weighted_sse']:.3g}; uncorrected "
-                     f"{tt['loo_weighted_sse_uncorrected']:.3g})")
+                     f"{tt['loo_weighted_sse_uncorrected']:.3g}){left}")
     L += ["", "## NRMSE per channel (order, band and DC cells, the probes' calibrated DC left out; before = nominal, after = fitted)", "",
           "| role | channel | before | after | gain |", "|---|---|---|---|---|"]
     for role, chans in res["nrmse"]["per_role"].items():
