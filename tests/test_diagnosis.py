@@ -308,6 +308,29 @@ def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
     assert check_explains(amb, found(3), found(5)) == (amb, None)
 
 
+def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
+    """With located cells and no candidate passing, the reason names the candidate of largest
+    Delta BIC and the rule it misses; for a leave-one-point-out gain that is not positive, the
+    fold that loses most, its estimate and the other folds' gains (verdict.json keeps them)."""
+    from bearing_model.diagnosis.catalogue import Fit, select
+
+    folds = [{"left_out": "10000rpm/1000N", "theta": 4.1, "gain": 33.1},
+             {"left_out": "15000rpm/1000N", "theta": 2.5, "gain": 87.9},
+             {"left_out": "20000rpm/1000N", "theta": 13.9, "gain": -123.0}]
+    best = Fit("land_damping", 4.1, (0.0, 17.0), 0.0, 0.0, 100, 268.7, -2.0, 291.6, located_gain=0.92,
+               loo_folds=folds)
+    weak = Fit("gravity", 9.0, (0.0, 20.0), 0.0, 0.0, 100, 3.0, 5.0, 1.0, located_gain=0.5)
+    v = select([], None, [weak, best], located=True, n_located_points=3)
+    assert v.verdict == "unexplained" and v.effect is None
+    assert "best land_damping (4.1 N s/m): Delta BIC 268.7, 92 %" in v.reason
+    assert "leave-one-point-out gain -2.0 <= 0 (without 20000rpm/1000N the estimate is 13.9 N s/m" in v.reason
+    assert "chi^2 gain is -123.0; the other folds +33.1, +87.9)" in v.reason
+    assert "268.7 < 6" not in v.reason and "gravity" not in v.reason
+    assert best.to_dict()["loo_folds"] == folds and "loo_folds" not in weak.to_dict()
+    v = select([], None, [weak], located=True, n_located_points=3)
+    assert "best gravity" in v.reason and "Delta BIC 3.0 < 6" in v.reason and "without" not in v.reason
+
+
 def test_shared_support_is_chosen_by_all_cells_together():
     """Three cells of four points each follow the same law y = a_c x^2 with their own a_c; on
     its own the noisiest cell's four points are predicted best by a constant (it holds a

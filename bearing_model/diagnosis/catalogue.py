@@ -449,6 +449,9 @@ class Fit:
     #: signature route: the same for the leave-one-point-out gain at the fold estimates
     #: (:meth:`.signature.HeldoutNull.loo_gains`); None: not tested (then loo_gain > 0 decides)
     loo_p: float | None = None
+    #: the leave-one-point-out folds: ``{"left_out": label, "theta": estimate without it,
+    #: "gain": that point's chi^2 gain at it / overdispersion}`` (cell route)
+    loo_folds: list = field(default_factory=list)
 
     @property
     def passes(self) -> bool:
@@ -478,6 +481,7 @@ class Fit:
                    if self.sensor_cutoff_hz is not None else {}),
                 **({"estimated_on_signature_cells": int(self.estimate_cells)}
                    if self.estimate_cells is not None else {}),
+                **({"loo_folds": [dict(f) for f in self.loo_folds]} if self.loo_folds else {}),
                 **({"form_allowance": {"log_sd": float(self.form_log_sd),
                                        "member_relative_shifts": {k: float(v) for k, v in self.form_shifts.items()}}}
                    if self.form_log_sd is not None else {})}
@@ -519,7 +523,7 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
     exact = exact_loo and dbic >= STRONG_BIC and lg >= LOCATED_GAIN_MIN
     # leave one training point out
     loo = 0.0
-    th_loo = []
+    th_loo, folds = [], []
     if len(train) >= 2:
         for p_out in train:
             rest = [q for q in train if q is not p_out]
@@ -528,11 +532,13 @@ def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), 
             th_loo.append(t2)
             c_out = (_chi2_point_run(p_out, cal, eid, t2, cache_dir, cells) if exact
                      else _chi2_point(p_out, cal, eid, t2, cells))
-            loo += _chi2_point(p_out, cal, None, 0.0, cells) - c_out
+            gain = _chi2_point(p_out, cal, None, 0.0, cells) - c_out
+            loo += gain
+            folds.append({"left_out": p_out.label, "theta": t2, "gain": float(gain / phi)})
         interval = jackknife_widen(interval, th, th_loo, effect(eid).bounds)
     held = [p for p in points if p.role == "heldout"]
     hg = sum(_chi2_point(p, cal, None, 0.0, cells) - _chi2_point(p, cal, eid, th, cells) for p in held)
-    return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi)
+    return Fit(eid, th, interval, cmin, null, n, dbic, loo / phi, hg / phi, list(hits), lg, phi, loo_folds=folds)
 
 
 #: a rung within this relative distance of theta stands for an engine run at theta
@@ -672,6 +678,23 @@ def _separating(points, cal, a: Fit, b: Fit) -> str:
     return msg
 
 
+def _why_not(f: Fit) -> str:
+    """Which pass rules a cell-route fit misses, with its figures; for a leave-one-point-out
+    gain that is not positive, the fold that loses most (its estimate without that point)."""
+    unit = effect(f.id).unit
+    out = [f"Delta BIC {f.delta_bic:.1f}{'' if f.delta_bic >= STRONG_BIC else f' < {STRONG_BIC:g}'}",
+           f"{100 * f.located_gain:.0f} % of the located cells' chi^2 explained"
+           f"{'' if f.located_gain >= LOCATED_GAIN_MIN else f' < {100 * LOCATED_GAIN_MIN:.0f} %'}",
+           f"leave-one-point-out gain {f.loo_gain:.1f}{'' if f.loo_gain > 0.0 else ' <= 0'}"]
+    why = f"best {f.id} ({f.theta:.3g} {unit}): " + ", ".join(out)
+    if f.loo_gain <= 0.0 and f.loo_folds:
+        w = min(f.loo_folds, key=lambda d: d["gain"])
+        why += (f" (without {w['left_out']} the estimate is {w['theta']:.3g} {unit}, and at it that point's "
+                f"chi^2 gain is {w['gain']:.1f}; the other folds "
+                + ", ".join(f"{d['gain']:+.1f}" for d in f.loo_folds if d is not w) + ")")
+    return why
+
+
 def select(points: list[PointData], cal: Calibration, fits: list, located: bool, n_located_points: int = 2) -> Verdict:
     """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`).
 
@@ -688,6 +711,8 @@ def select(points: list[PointData], cal: Calibration, fits: list, located: bool,
             why = ("the located cells are significant but no catalogue candidate reaches Delta BIC >= 6 "
                    f"with a positive leave-one-point-out gain and >= {100 * LOCATED_GAIN_MIN:.0f} % of the "
                    "located cells' chi^2 explained")
+            if fits:
+                why += "; " + _why_not(fits[0])
             return Verdict("unexplained", None, fits, why)
         return Verdict("none", None, fits, "no cell is significant after false-discovery control "
                                            "and no candidate is supported")

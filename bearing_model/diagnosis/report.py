@@ -71,7 +71,9 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     ax.set_xlabel("cage_y [um]")
     ax.set_ylabel("cage_z [um]")
     title = f"cage orbit at {p.label} ({p.role})"
-    # when the probe noise spreads the samples far beyond the orbits, frame the orbits
+    # when the probe noise spreads the samples far beyond the orbits, frame the orbits (a square
+    # frame, so the box takes the equal aspect; with "datalim" matplotlib would drop the x limits)
+    adjustable = "datalim"
     if samples is not None:
         pts = np.concatenate(curves)
         centre = complex(np.median(pts.real), np.median(pts.imag))
@@ -80,7 +82,8 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
             ax.set_xlim(centre.real - lim, centre.real + lim)
             ax.set_ylim(centre.imag - lim, centre.imag + lim)
             title += "\nmost samples (probe noise) lie outside this frame"
-    ax.set_aspect("equal", "datalim")
+            adjustable = "box"
+    ax.set_aspect("equal", adjustable)
     ax.legend(fontsize=7)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
