@@ -376,6 +376,22 @@ def test_a_cell_the_shared_support_predicts_worse_than_nothing_is_left_uncorrect
     assert loo == pytest.approx(loo0 - own + none, rel=1e-12) and loo < loo0
 
 
+def test_a_correction_is_not_extrapolated_beyond_its_training_points():
+    """Fitted on x in [1, 2] as a x^2 (library 1, x, x^2): inside that range the correction is
+    the fitted law, beyond it each term is held at its training range's edge, so at x = 3 it
+    is that at x = 2 and at x = 0.5 that at x = 1."""
+    from bearing_model.diagnosis.discrepancy import applied_change
+
+    def lib(x):
+        return np.array([1.0, x, x * x])
+
+    train = np.array([lib(x) for x in (1.0, 1.2, 1.5, 2.0)])
+    xi = np.array([0.0, 0.0, 3.0])
+    assert applied_change(lib(1.7), train, xi) == pytest.approx(3.0 * 1.7 ** 2, rel=1e-12)
+    assert applied_change(lib(3.0), train, xi) == pytest.approx(3.0 * 4.0, rel=1e-12)
+    assert applied_change(lib(0.5), train, xi) == pytest.approx(3.0 * 1.0, rel=1e-12)
+
+
 def test_best_subset_recovers_sparse_terms_and_declines_to_interpolate():
     """Noise-free data of two library terms: the cross-validated support is exactly those
     two (a superset predicts as well and loses the tie). Four points of a pure offset plus a

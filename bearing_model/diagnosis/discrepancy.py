@@ -67,6 +67,22 @@ fresh seeds 42000-42007 at 0.6 um (5 with a support; 42006 empty, 42001 and 4200
 their own cross-validation keeps the cells that carry worst), at least 30 % with no channel
 5 % worse 1 -> 0 (42007). The cases with an empty support are unchanged.
 
+No extrapolation (2026-12-24). At a point where a library term's value (|c_nom| g(op), or
+g(op)) lies outside the range of the cell's training points, it is clipped to that range:
+the correction is not carried beyond the data it was fitted on (the training points are
+inside by definition, so only the held-out points change). Seen: 12 fresh seeds 43000-43011,
+where the held-out located gain of three cases was -109 %, -135 % and -214 % with the
+opt-out, friction the worst channel in each (15-36 % worse). The opt-out and the clipping
+were then run blind on 12 more fresh seeds (44000-44011, all answered "unexplained", 10 with
+a support; without -> opt-out -> both): median -0.85 -> 0.09 -> 0.09, held-out points worse
+6 -> 3 -> 3, a channel more than 5 % worse 6 -> 3 -> 3; in those three the worst channel
+(friction) goes from 56, 49 and 32 % worse with the opt-out to 27, 26 and 17 % with both,
+the worst case's gain from -7.1 to -4.7. Over all 32 cases with a support (seen and blind):
+median 0.02 -> 0.10 -> 0.11, worse 15 -> 8 -> 7; the clipping changed 10 of them, none for
+the worse. In all 7 that stay worse friction is the worst channel and
+friction_torque|cage|21x is among the corrected cells: cross-validation on four training
+points keeps its term, and the held-out points show that it does not carry.
+
 A support chosen per cell on four points is chosen by the noise. Four points are still few:
 the result is reported, with its cross-validation errors, as a description of the training
 residual that the held-out rows of the NRMSE table test, not as a validated model. pysindy
@@ -82,7 +98,7 @@ import numpy as np
 
 from .compare import Calibration, PointData, calibrated_cells, cell_gains, predict, residual
 
-__all__ = ["best_subset_loo", "shared_support_loo", "fit_discrepancy", "LIBRARY"]
+__all__ = ["applied_change", "best_subset_loo", "shared_support_loo", "fit_discrepancy", "LIBRARY"]
 
 #: the library's scaling laws; the relative form multiplies each by the cell's |c_nom|
 TERMS = ("1", "w_c/w_ref", "(w_c/w_ref)^2", "F_a/F_ref")
@@ -92,6 +108,9 @@ W_REF = 600.0  #: [rad/s]
 #: a located cell whose own leave-one-point-out error on the shared support is not below its
 #: error without correction is left uncorrected (module doc)
 CELL_OPT_OUT = True
+#: the library's values at a point outside the training points' range are clipped to it
+#: (module doc)
+CLIP_TO_TRAINING = True
 F_REF = 1000.0  #: [N]
 
 
@@ -165,6 +184,15 @@ def best_subset_loo(X: np.ndarray, y: np.ndarray, w: np.ndarray | None = None,
     return xis[0], loo, empty
 
 
+def applied_change(row: np.ndarray, train_rows: np.ndarray, xi: np.ndarray) -> float:
+    """The correction ``row @ xi`` at a point whose library row is ``row``, each term clipped
+    to its range over the cell's training rows ``train_rows`` (with ``CLIP_TO_TRAINING``;
+    module doc): the correction is not extrapolated beyond the points it was fitted on."""
+    if CLIP_TO_TRAINING and len(train_rows):
+        row = np.clip(row, np.min(train_rows, axis=0), np.max(train_rows, axis=0))
+    return float(row @ xi)
+
+
 def _terms(p: PointData) -> np.ndarray:
     wc = p.meas_features.meta["cage_speed_mean"] / W_REF
     return np.array([1.0, wc, wc * wc, p.op.axial_load / F_REF])
@@ -230,12 +258,13 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
                       "corrected": bool(np.any(xi))})
         if not np.any(xi):
             continue
+        rows = np.array([_row(p, nominal[p.label][p.index(cell)]) for p in train if cell in p.cells])
         for p in points:
             if cell not in p.cells:
                 continue
             i = p.index(cell)
             c = nominal[p.label][i]
-            d = float(_row(p, c) @ xi)
+            d = applied_change(_row(p, c), rows, xi)
             if p.is_order[i]:
                 d = max(d, -abs(c))  # an amplitude is not negative
                 extra[p.label][i] = c * (d / abs(c)) if abs(c) > 0 else d
