@@ -32,8 +32,9 @@ module              responsibility
 ``discrepancy``     unexplained residual: group best-subset regression of the synchronously
                     averaged residual of the located cells on a physics-shaped library (speed
                     and load terms in proportion to the cell's nominal amplitude), one support
-                    shared by the cells, chosen by leave-one-point-out cross-validation (a
-                    fitted term, not a named effect)
+                    shared by the cells, chosen by leave-one-point-out cross-validation; a
+                    cell it does not predict is left uncorrected, and no term is carried
+                    beyond its training range (a fitted term, not a named effect)
 ``report``          ``report.md`` + PNG figures; ``verdict.json``
 ``pipeline``        :func:`diagnose` (``bearing-sim diagnose <folder> --out <dir>``)
 ``benchmark``       concealed-effect cases from seeds, C1-C4 checks, blind scores, table
@@ -46,8 +47,9 @@ chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``am
 several passing candidates within 6 (the report names the measurement that separates the
 leading two); ``none``: no cell survives the false-discovery control (candidates are then
 not fitted), or the discoveries sit at a single operating point only (not systematic);
-``unexplained``: cells are located but no candidate passes; a sparse-regression correction
-of the located cells is then fitted and reported as a fitted term. A ``named`` verdict of
+``unexplained``: cells are located but no candidate passes (the reason gives the best
+candidate's figures and the rule it misses); a sparse-regression correction of the located
+cells is then fitted and reported as a fitted term. A ``named`` verdict of
 either route whose fitted effect leaves as many cells located as the nominal model did, or
 more (at least one), or as much evidence in them (the sum of -log10 p) or more, is turned
 ``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch as it removes.
