@@ -331,6 +331,22 @@ def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
     assert "best gravity" in v.reason and "Delta BIC 3.0 < 6" in v.reason and "without" not in v.reason
 
 
+def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
+    """The reason of a "none" for discoveries at one operating point only names the number of
+    cells, the strongest one with its p, and where further recordings would tell."""
+    from bearing_model.diagnosis.pipeline import single_point_note
+
+    disc = [{"channel": "outer_ring_accel_y", "frame": "cage", "order": 20, "operating_point": "20000rpm/1000N",
+             "p": 9e-19},
+            {"channel": "outer_ring_accel_z", "frame": "cage", "order": 20, "operating_point": "20000rpm/1000N",
+             "p": 3e-31}]
+    note = single_point_note(disc)
+    assert note.startswith("2 cells located at 20000rpm/1000N only, the strongest "
+                           "outer_ring_accel_z|cage|20x (p 3e-31)")
+    assert "operating points near 20000rpm/1000N" in note
+    assert single_point_note(disc[:1]).startswith("1 cell located at")
+
+
 def test_shared_support_is_chosen_by_all_cells_together():
     """Three cells of four points each follow the same law y = a_c x^2 with their own a_c; on
     its own the noisiest cell's four points are predicted best by a constant (it holds a
