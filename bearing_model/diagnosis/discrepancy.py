@@ -264,7 +264,10 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
                 continue
             i = p.index(cell)
             c = nominal[p.label][i]
-            d = applied_change(_row(p, c), rows, xi)
+            row = _row(p, c)
+            d = applied_change(row, rows, xi)
+            if CLIP_TO_TRAINING and d != float(row @ xi):
+                terms[-1].setdefault("held_at_training_range", []).append(p.label)
             if p.is_order[i]:
                 d = max(d, -abs(c))  # an amplitude is not negative
                 extra[p.label][i] = c * (d / abs(c)) if abs(c) > 0 else d

@@ -247,6 +247,9 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         for tt in d["terms"]:
             left = (" -- left uncorrected: the shared law does not predict this cell's left-out points better "
                     "than no correction" if d.get("support") and not tt.get("corrected", True) else "")
+            held = tt.get("held_at_training_range")
+            if held:
+                left += f" -- held at its training points' range at {', '.join(held)}"
             L.append(f"- {tt['expression']} (cross-validation {tt['loo_weighted_sse']:.3g}; uncorrected "
                      f"{tt['loo_weighted_sse_uncorrected']:.3g}){left}")
     L += ["", "## NRMSE per channel (order, band and DC cells, the probes' calibrated DC left out; before = nominal, after = fitted)", "",
