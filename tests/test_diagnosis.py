@@ -334,7 +334,7 @@ def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
 def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
     """The reason of a "none" for discoveries at one operating point only names the number of
     cells, the strongest one with its p, and where further recordings would tell."""
-    from bearing_model.diagnosis.pipeline import single_point_note
+    from bearing_model.diagnosis.catalogue import select, single_point_note
 
     disc = [{"channel": "outer_ring_accel_y", "frame": "cage", "order": 20, "operating_point": "20000rpm/1000N",
              "p": 9e-19},
@@ -345,6 +345,8 @@ def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
                            "outer_ring_accel_z|cage|20x (p 3e-31)")
     assert "operating points near 20000rpm/1000N" in note
     assert single_point_note(disc[:1]).startswith("1 cell located at")
+    v = select([], None, [], located=True, n_located_points=1, discoveries=disc)
+    assert v.verdict == "none" and v.reason.endswith(f"not a systematic mismatch ({note})")
 
 
 def test_shared_support_is_chosen_by_all_cells_together():
@@ -395,7 +397,7 @@ def test_a_cell_the_shared_support_predicts_worse_than_nothing_is_left_uncorrect
 def test_a_correction_is_not_extrapolated_beyond_its_training_points():
     """Fitted on x in [1, 2] as a x^2 (library 1, x, x^2): inside that range the correction is
     the fitted law, beyond it each term is held at its training range's edge, so at x = 3 it
-    is that at x = 2 and at x = 0.5 that at x = 1."""
+    is that at x = 2 and at x = 0.5 that at x = 1, and the point is reported as held."""
     from bearing_model.diagnosis.discrepancy import applied_change
 
     def lib(x):
@@ -403,9 +405,14 @@ def test_a_correction_is_not_extrapolated_beyond_its_training_points():
 
     train = np.array([lib(x) for x in (1.0, 1.2, 1.5, 2.0)])
     xi = np.array([0.0, 0.0, 3.0])
-    assert applied_change(lib(1.7), train, xi) == pytest.approx(3.0 * 1.7 ** 2, rel=1e-12)
-    assert applied_change(lib(3.0), train, xi) == pytest.approx(3.0 * 4.0, rel=1e-12)
-    assert applied_change(lib(0.5), train, xi) == pytest.approx(3.0 * 1.0, rel=1e-12)
+    d, held = applied_change(lib(1.7), train, xi)
+    assert d == pytest.approx(3.0 * 1.7 ** 2, rel=1e-12) and not held
+    d, held = applied_change(lib(3.0), train, xi)
+    assert d == pytest.approx(3.0 * 4.0, rel=1e-12) and held
+    d, held = applied_change(lib(0.5), train, xi)
+    assert d == pytest.approx(3.0 * 1.0, rel=1e-12) and held
+    # a clipped term the correction does not use is not reported as held
+    assert applied_change(np.array([1.0, 3.0, 2.25]), train, xi) == (pytest.approx(3.0 * 2.25, rel=1e-12), False)
 
 
 def test_best_subset_recovers_sparse_terms_and_declines_to_interpolate():

@@ -695,16 +695,35 @@ def _why_not(f: Fit) -> str:
     return why
 
 
-def select(points: list[PointData], cal: Calibration, fits: list, located: bool, n_located_points: int = 2) -> Verdict:
+def single_point_note(discoveries: list) -> str:
+    """What a "none" verdict for discoveries at one operating point only says of them: how
+    many cells, the strongest (its p) and the measurement that would tell whether the
+    mismatch is systematic."""
+    from .locate import cell_name, cell_of
+
+    d = min(discoveries, key=lambda x: x["p"])
+    n = len(discoveries)
+    return (f"{n} cell{'s' if n > 1 else ''} located at {d['operating_point']} only, the strongest "
+            f"{cell_name(cell_of(d))} (p {d['p']:.2g}); recordings at more operating points near "
+            f"{d['operating_point']} would show whether the mismatch is systematic")
+
+
+def select(points: list[PointData], cal: Calibration, fits: list, located: bool, n_located_points: int = 2,
+           discoveries: list = ()) -> Verdict:
     """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`).
 
     ``n_located_points``: number of operating points with a discovery; a mismatch found at a
     single point only is not taken as systematic (a missing physical effect acts at every
-    point; diagnosis.md: effects are told apart across operating points)."""
+    point; diagnosis.md: effects are told apart across operating points). ``discoveries``
+    (those of :func:`.locate.locate`): the reason of that "none" then says where they are
+    (:func:`single_point_note`)."""
     fits = sorted(fits, key=lambda f: (f.passes, f.delta_bic), reverse=True)
     if located and n_located_points < MIN_LOCATED_POINTS:
-        return Verdict("none", None, fits, f"discoveries at {n_located_points} operating point(s) only "
-                                           f"(< {MIN_LOCATED_POINTS}): not a systematic mismatch")
+        why = (f"discoveries at {n_located_points} operating point(s) only (< {MIN_LOCATED_POINTS}): "
+               "not a systematic mismatch")
+        if discoveries:
+            why += f" ({single_point_note(discoveries)})"
+        return Verdict("none", None, fits, why)
     passing = [f for f in fits if f.passes]
     if not passing:
         if located:

@@ -146,18 +146,19 @@ def shared_support_loo(blocks: list, max_terms: int, opt_out: bool = False) -> t
     and that of no correction, sum w y^2."""
     m = blocks[0][0].shape[1] if blocks else 0
     empty = float(sum(np.sum(w * y * y) for _, y, w in blocks))
-    best, best_sup = empty, ()
+    best, best_sup, best_own = empty, (), []
     kmax = max(0, min(m, max_terms, *(len(y) - 1 for _, y, _ in blocks))) if blocks else 0
     for k in range(1, kmax + 1):
         for sup in combinations(range(m), k):
-            err = sum(_loo_error(X, y, w, list(sup)) for X, y, w in blocks)
+            own = [_loo_error(X, y, w, list(sup)) for X, y, w in blocks]
+            err = sum(own)
             if err < best * (1.0 - 1e-9):
-                best, best_sup = float(err), sup
+                best, best_sup, best_own = float(err), sup, own
     xis = []
-    for X, y, w in blocks:
+    for b, (X, y, w) in enumerate(blocks):
         xi = np.zeros(m)
         if best_sup and opt_out:
-            own, none = _loo_error(X, y, w, list(best_sup)), float(np.sum(w * y * y))
+            own, none = best_own[b], float(np.sum(w * y * y))
             if not own < none:
                 best += none - own
                 xis.append(xi)
@@ -184,13 +185,17 @@ def best_subset_loo(X: np.ndarray, y: np.ndarray, w: np.ndarray | None = None,
     return xis[0], loo, empty
 
 
-def applied_change(row: np.ndarray, train_rows: np.ndarray, xi: np.ndarray) -> float:
-    """The correction ``row @ xi`` at a point whose library row is ``row``, each term clipped
-    to its range over the cell's training rows ``train_rows`` (with ``CLIP_TO_TRAINING``;
-    module doc): the correction is not extrapolated beyond the points it was fitted on."""
+def applied_change(row: np.ndarray, train_rows: np.ndarray, xi: np.ndarray) -> tuple[float, bool]:
+    """``(change, held)``: the correction ``row @ xi`` at a point whose library row is ``row``,
+    each term clipped to its range over the cell's training rows ``train_rows`` (with
+    ``CLIP_TO_TRAINING``; module doc), so that the correction is not extrapolated beyond the
+    points it was fitted on; ``held``: a term of the correction (``xi`` != 0) was clipped."""
+    held = False
     if CLIP_TO_TRAINING and len(train_rows):
-        row = np.clip(row, np.min(train_rows, axis=0), np.max(train_rows, axis=0))
-    return float(row @ xi)
+        clipped = np.clip(row, np.min(train_rows, axis=0), np.max(train_rows, axis=0))
+        held = bool(np.any((clipped != row) & (xi != 0.0)))
+        row = clipped
+    return float(row @ xi), held
 
 
 def _terms(p: PointData) -> np.ndarray:
@@ -264,9 +269,8 @@ def fit_discrepancy(points: list[PointData], cal: Calibration, cells: list, max_
                 continue
             i = p.index(cell)
             c = nominal[p.label][i]
-            row = _row(p, c)
-            d = applied_change(row, rows, xi)
-            if CLIP_TO_TRAINING and d != float(row @ xi):
+            d, held = applied_change(_row(p, c), rows, xi)
+            if held:
                 terms[-1].setdefault("held_at_training_range", []).append(p.label)
             if p.is_order[i]:
                 d = max(d, -abs(c))  # an amplitude is not negative

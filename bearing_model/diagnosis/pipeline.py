@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import (MIN_LOCATED_POINTS, compute_templates, effect, extra_for, fit_candidate, ladder_jobs,
-                        refine_candidate, refit_on_signature, screen, select, signature_cells)
+from .catalogue import (compute_templates, effect, extra_for, fit_candidate, ladder_jobs, refine_candidate,
+                        refit_on_signature, screen, select, signature_cells)
 from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
-from .locate import cell_name, cell_of, locate, summarize_cells
+from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
 
 __all__ = ["diagnose", "nrmse_table"]
@@ -97,17 +97,6 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
 def mismatch_evidence(located) -> float:
     """Evidence of a located mismatch: the sum over its discoveries of -log10 p [-]."""
     return float(sum(-math.log10(max(d["p"], 1e-300)) for d in located.discoveries))
-
-
-def single_point_note(discoveries: list) -> str:
-    """What a "none" verdict for discoveries at one operating point only says of them: how
-    many cells, the strongest (its p) and the measurement that would tell whether the
-    mismatch is systematic."""
-    d = min(discoveries, key=lambda x: x["p"])
-    n = len(discoveries)
-    return (f"{n} cell{'s' if n > 1 else ''} located at {d['operating_point']} only, the strongest "
-            f"{cell_name(cell_of(d))} (p {d['p']:.2g}); recordings at more operating points near "
-            f"{d['operating_point']} would show whether the mismatch is systematic")
 
 
 def check_explains(v, loc, after) -> tuple:
@@ -207,9 +196,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             say(f"  refined {g.id}: theta {g.theta:.3g} {effect(g.id).unit}, Delta BIC {g.delta_bic:.1f}, "
                 f"90 % interval [{g.interval[0]:.3g}, {g.interval[1]:.3g}]")
     n_pts = len({d["operating_point"] for d in loc.discoveries})
-    v = select(points, cal, fits, bool(train_cells), n_pts)
-    if v.verdict == "none" and loc.discoveries and n_pts < MIN_LOCATED_POINTS:
-        v = dataclasses.replace(v, reason=f"{v.reason} ({single_point_note(loc.discoveries)})")
+    v = select(points, cal, fits, bool(train_cells), n_pts, loc.discoveries)
     sig_located, sig_info = [], None
     if v.verdict == "none" and signature:
         # no cell is significant on its own: test every candidate's whole signature
