@@ -79,6 +79,38 @@ def test_coherent_form_error_is_not_evidence_and_an_effect_is():
     assert ge.theta == pytest.approx(20.0, abs=5.0)
 
 
+def test_shape_statistic_finds_a_signature_the_ladder_overstates():
+    """An effect whose signature changes shape along theta (two rungs of orthogonal shapes)
+    and whose recorded amplitude is 0.3 of the nominal model's at the rung it resembles: no
+    theta of the ladder fits it (the best, at w = 0.65 between the rungs, still loses: Delta
+    ~ 0), the shape statistic finds it at that rung with the amplitude (expected (0.3 x 800)^2
+    / 800 / 1.25 = 58, the 1.25 the noise plus the 5 % form floor of 10), and without the
+    effect it stays small (at most the positive part of a chi^2_2)."""
+    rng = np.random.default_rng(11)
+    n = 1600
+    k = np.arange(n)
+    a_shape = np.cos(2 * np.pi * k / 50.0)            # the rung at theta 10
+    b_shape = np.sin(2 * np.pi * k / 50.0)            # the rung at theta 20, orthogonal to it
+    cal = Calibration()
+
+    def pt(meas):
+        p = _point(meas, a_shape, np.zeros(n))
+        p.templates["gas_drag"] = [(10.0, a_shape + 0j), (20.0, b_shape + 0j)]
+        p.chaos_var = np.zeros(n)
+        p.sig_form = np.zeros(n)
+        return p
+
+    g = S.group_test([pt(10.0 + 0.3 * b_shape + rng.standard_normal(n))], cal, ["gas_drag"], roll_off=False)[0]
+    assert g.delta < 6.0
+    assert g.shape > 30.0 and g.theta_shape == pytest.approx(20.0, abs=1.5)
+    assert g.scale == pytest.approx(0.3, abs=0.08)
+    assert g.stat == g.shape  # the statistic the bootstrap null calibrates (DETECT_BY_SHAPE)
+    # the cells where it was detected are the shares of that statistic: they sum to it (times phi)
+    assert float(np.sum(g.contrib_shape)) == pytest.approx(g.shape * g.phi, rel=1e-9)
+    g0 = S.group_test([pt(10.0 + rng.standard_normal(n))], cal, ["gas_drag"], roll_off=False)[0]
+    assert g0.shape < 12.0
+
+
 def test_member_departures_count_once_in_the_covariance():
     """The members' systematic departures are coherent columns of U; the independent per-cell
     variance of the signature test is noise + chaos (+ the form floor), not the members'
@@ -110,12 +142,14 @@ def test_member_departures_count_once_in_the_covariance():
 
 
 def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null: float = 0.0,
-                loo_null: float = -50.0):
+                loo_null: float = -50.0, shapes: dict | None = None):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
     ``deltas``, a null of mean ``null_mean`` for all (or {id: mean}, 1 for the others),
     held-out / left-out gains ``gains`` (one value for both or a pair; the leave-one-point-out
     gain is that of the two training points), the null replicates' held-out gains spread
-    about ``heldout_null`` and their leave-one-point-out gains about ``loo_null`` (sd 3 each)."""
+    about ``heldout_null`` and their leave-one-point-out gains about ``loo_null`` (sd 3 each).
+    ``shapes``: every candidate's shape statistic (the detection statistic; without it the
+    route detects by Delta)."""
     from bearing_model.diagnosis import catalogue
 
     class P:  # only what the route reads besides the replaced functions
@@ -128,7 +162,9 @@ def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null:
 
     def group_test(pts, cal, eids, roll_off=True):
         return [S.GroupTest(e, 1.0, deltas.get(e, 0.1), 1.0, 10, np.array([0.0, 1.0]), np.array([1.0, 0.0]),
-                            np.linspace(1.0, 0.1, 10), cells) for e in eids]
+                            np.linspace(1.0, 0.1, 10), cells,
+                            *(() if shapes is None else (shapes.get(e, 0.1), 1.0, 0.5, np.linspace(0.1, 1.0, 10))))
+                for e in eids]
 
     rng = np.random.default_rng(3)
     scale = null_mean if isinstance(null_mean, dict) else {}
@@ -170,6 +206,27 @@ def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypat
     assert v.verdict == "none" and not located
     v, located, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": 5.0}, heldout_null=-20.0)
     assert v.verdict == "named" and v.effect == "gravity" and located
+
+
+def test_the_route_detects_by_the_shape_statistic_and_estimates_by_delta(monkeypatch):
+    """A candidate whose fit with the nominal amplitude gains little (Delta 2 on a null of
+    mean 1) but whose shape statistic is far out (60) is detected: 'unexplained' when its fit
+    does not validate, with its cells located. Detected by Delta (DETECT_BY_SHAPE False) the
+    same recording is 'none'; a large Delta with a small shape statistic is not detected."""
+    v, located, info = _route_with(monkeypatch, {"misalignment": 2.0}, 1.0, {"misalignment": -5.0},
+                                   shapes={"misalignment": 60.0})
+    assert v.verdict == "unexplained" and "misalignment (shape p" in v.reason
+    # located where it was detected: the largest shares of the shape statistic (the fake's
+    # rise along the cells, its Delta's fall)
+    assert [d["order"] for d in located][:3] == [9, 8, 7]
+    assert info["statistic"] == "shape" and info["shape"]["misalignment"]["statistic"] == 60.0
+    v, _, _ = _route_with(monkeypatch, {"misalignment": 60.0}, 1.0, {"misalignment": -5.0},
+                          shapes={"misalignment": 2.0})
+    assert v.verdict == "none"
+    monkeypatch.setattr(S, "DETECT_BY_SHAPE", False)
+    v, located, info = _route_with(monkeypatch, {"misalignment": 2.0}, 1.0, {"misalignment": -5.0},
+                                   shapes={"misalignment": 60.0})
+    assert v.verdict == "none" and not located and info["statistic"] == "Delta"
 
 
 def test_the_signature_route_names_by_the_information_criterion_among_the_passing(monkeypatch):

@@ -198,14 +198,23 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               "The held-out gain of a candidate below the threshold is compared with the same gain on the "
               f"null replicates' held-out points (its bootstrap p must be below {HELDOUT_ALPHA:g}), and its "
               "leave-one-point-out (LOO) gain with the replicates' at the same fold estimates (the same "
-              "level): a fit changes the chi^2 of points it was not fitted on even without an effect.", "",
-              "| id | GLS Delta | null mean | null sd | p | held-out gain | its null p | LOO gain | its null p | passes |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "level): a fit changes the chi^2 of points it was not fitted on even without an effect.", ""]
+        shape = sr.get("shape") or {}
+        if sr.get("statistic") == "shape":
+            L += ["A candidate is detected by its shape statistic S: the squared projection of the residuals "
+                  "on the direction of its template at the best theta, with the amplitude free (the amplitude "
+                  "column: 1 is the nominal model's at that theta). The amplitude of a real bearing's "
+                  "signature depends on the model's form; theta is estimated, and validated, by the fit "
+                  "with the nominal amplitude (GLS Delta).", ""]
+        L += ["| id | GLS Delta | S | amplitude | null mean | null sd | p | held-out gain | its null p | LOO gain "
+              "| its null p | passes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for f in res["candidates"]:
             if f.get("route") != "signature":
                 continue
             nl = sr["null"][f["id"]]
-            L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {nl['mean']:.1f} | {nl['sd']:.1f} | "
+            sh = shape.get(f["id"])
+            L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {'-' if sh is None else format(sh['statistic'], '.1f')} | "
+                     f"{'-' if sh is None else format(sh['amplitude'], '.2f')} | {nl['mean']:.1f} | {nl['sd']:.1f} | "
                      f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | "
                      f"{'-' if f.get('heldout_null_p') is None else format(f['heldout_null_p'], '.2g')} | "
                      f"{f['loo_chi2_gain']:.1f} | "
@@ -213,7 +222,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                      f"{f['passes']} |")
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
-                  "unexplained verdict, of every candidate below the threshold:", "",
+                  "unexplained verdict, of the detection statistic of every candidate below the threshold:", "",
                   "| channel | frame | order/band | point | share |", "|---|---|---|---|---|"]
             for d in res["located"]:
                 if d.get("via"):

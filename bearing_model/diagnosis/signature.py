@@ -44,7 +44,36 @@ Delta_e = Q(r) - min_theta Q(r - T_e(theta)), Q(x) = x^T C^-1 x (Woodbury; U has
 dozen columns), with T_e the template ladder of :mod:`.catalogue`. Under "model + noise +
 form error" Delta_e is a (half) chi^2_1; it is divided by the overdispersion
 phi = max(1, Q(r) / N) so that a covariance that is too small everywhere does not make
-evidence. A candidate passes at ``p < ALPHA / n_candidates`` (Bonferroni).
+evidence. Delta_e is the gain of the fit: it estimates theta, ranks the passing candidates
+(the information criterion) and is validated on the held-out points.
+
+Detection by shape (``DETECT_BY_SHAPE``, since 2026-12-24). What decides whether candidate e
+is detected is not Delta_e but the shape statistic
+
+    S_e = max_theta max(0, T_e(theta)^T C^-1 r)^2 / (T_e(theta)^T C^-1 T_e(theta)) / phi,
+
+the squared projection of the residual on the direction of each rung of the ladder with the
+amplitude free (a matched-subspace detector, Scharf & Friedlander 1994), calibrated by the
+same bootstrap null. Delta_e asks the amplitude to be the nominal model's at the same theta.
+A real bearing's amplitude is not: the sensitivity of a cell to an effect depends on the
+form (clearances, traction, contact law), and where the signature also changes shape along
+theta no theta fits both. Measured on misalignment_1016 of the standard set (truth 4e-4
+rad): along the template at 4e-4 the training residual's GLS projection is z = 5.3 at an
+amplitude of 0.48 of the nominal's; the fit at 4e-4 loses (Delta -6), the rung below (2.5e-4)
+points elsewhere (z 0.3), so the profile's best is theta 2.6e-5 at Delta 2.0 (p 0.15), while
+S = 38 at the rung direction of 5.25e-4 with an amplitude of 0.39 (p 4.7e-5; its null: mean
+3.0, largest of 24 12.8). Prototype on the stored recordings (the same null replicates, scaled-chi^2
+fit): of the 61 controls' 671 p-values 21 were below 0.05, 5 below 0.01 and none below the
+threshold (Delta: 15, 1 and none); pocket_wear_1003 p 1.3e-3 -> 2.0e-4 and misalignment_1016
+0.2 -> 4.7e-5 (the truth's candidates), but also misalignment at 7.7e-5 in traction_change_1010
+and 2.4e-5 in cage_imbalance_13000 of the fresh set, where the fit along it does not validate
+(the verdict is then "unexplained", a located mismatch that is not named). The amplitude is
+not a parameter of the effect: theta is still estimated, and validated, by the fit with the
+nominal amplitude (a named effect's theta is that of Delta_e). The located cells of a named
+effect are the shares of its fit's Delta (where it explains the residual, as before); those of
+a significant candidate whose fit does not validate, the shares of S_e at its theta and
+amplitude (where it was detected). A candidate passes at ``p < ALPHA / n_candidates``
+(Bonferroni).
 
 Known property of the templates (measured, left as it is). The residual is taken against the
 nominal run, r = m - c_nom, and the catalogue's rungs T_k = c(theta_k) - c_nom hold the same
@@ -98,6 +127,8 @@ ROLL_OFF_HZ = 8000.0  #: first-order sensor roll-off of one standard deviation [
 ALPHA = 0.01
 CHAOS_RUNS = 8  #: perturbed re-runs of the nominal model per point that estimate the chaotic variance
 CHAOS_PERTURBATION = 1e-6  #: relative perturbation of traction.scale of a chaos re-run [-]
+#: detect by the shape statistic (module doc, "Detection by shape"); False: by Delta
+DETECT_BY_SHAPE = True
 
 
 def chaos_specs(p: PointData) -> list:
@@ -219,13 +250,25 @@ class GroupTest:
 
     id: str
     theta: float
-    delta: float      #: Q(r) - min Q(r - T), divided by phi (its p-value: :func:`signature_pvalues`)
+    delta: float      #: Q(r) - min Q(r - T), divided by phi: the fit's gain (selection, BIC)
     phi: float
     n: int
     grid: np.ndarray | None = None     #: theta grid of the profile
     q: np.ndarray | None = None        #: Q(r - T(theta)) / phi on the grid
     contrib: np.ndarray | None = None  #: per-cell share of Delta at the fitted theta (stacked cells)
     cells: list | None = None          #: (point label, cell) of the stacked cells
+    #: shape statistic max_theta max(0, T^T C^-1 r)^2 / (T^T C^-1 T) / phi (module doc,
+    #: "Detection by shape"), the theta of its maximum and the amplitude a = T^T C^-1 r /
+    #: T^T C^-1 T there; None: not computed (then :attr:`stat` is ``delta``)
+    shape: float | None = None
+    theta_shape: float | None = None
+    scale: float | None = None
+    contrib_shape: np.ndarray | None = None  #: per-cell share of the shape statistic (stacked cells)
+
+    @property
+    def stat(self) -> float:
+        """The detection statistic whose bootstrap null gives the p-value (:func:`signature_pvalues`)."""
+        return self.shape if DETECT_BY_SHAPE and self.shape is not None else self.delta
 
 
 def _template(points, cal, eid, th, base):
@@ -253,18 +296,39 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     q0 = G.q(r)
     phi = max(1.0, q0 / r.size)
     cells = [(p.label, c) for p in use for c, m in zip(p.cells, scored_mask(p)) if m]
+    Cr = G.solve(r)
     out = []
     for eid in eids:
         lo, hi = effect(eid).bounds
         grid = np.unique(np.concatenate([np.linspace(lo, hi, n_grid), [0.0]]))
-        grid, q = refined_profile(grid, lambda th: q0 if th == 0.0 else G.q(r - _template(use, cal, eid, th, base)))
+        proj = {}  # theta -> (T^T C^-1 r, T^T C^-1 T, T)
+
+        def q_at(th):  # Q(r - T) = Q(r) - 2 T^T C^-1 r + T^T C^-1 T
+            if th == 0.0:
+                return q0
+            t = _template(use, cal, eid, th, base)
+            c, tt = float(t @ Cr), float(t @ G.solve(t))
+            proj[th] = (c, tt, t)
+            return q0 - 2.0 * c + tt
+
+        grid, q = refined_profile(grid, q_at)
         k = int(np.argmin(q))
         d = (q0 - q[k]) / phi
-        contrib = None
+        # the shape statistic: the best amplitude along each rung's direction
+        zs = {th: max(c, 0.0) ** 2 / tt for th, (c, tt, _) in proj.items() if tt > 0.0}
+        th_s = max(zs, key=zs.get) if zs else 0.0
+        shape = zs.get(th_s, 0.0) / phi
+        # no rung points along the residual: no theta and no amplitude to report
+        th_s, scale = (th_s, proj[th_s][0] / proj[th_s][1]) if shape > 0.0 else (0.0, 0.0)
+        contrib = contrib_shape = None
         if grid[k] != 0.0:
-            t = _template(use, cal, eid, grid[k], base)
+            t = proj[grid[k]][2]
             contrib = t * G.solve(2.0 * r - t)
-        out.append(GroupTest(eid, float(grid[k]), float(d), phi, r.size, grid, q / phi, contrib, cells))
+        if shape > 0.0:
+            t = scale * proj[th_s][2]
+            contrib_shape = t * G.solve(2.0 * r - t)
+        out.append(GroupTest(eid, float(grid[k]), float(d), phi, r.size, grid, q / phi, contrib, cells,
+                             float(shape), float(th_s), float(scale), contrib_shape))
     return out
 
 
@@ -373,7 +437,8 @@ def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: boo
 
 def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cache_dir=None, progress=None,
                     roll_off: bool = True, keep: "HeldoutNull | None" = None) -> dict:
-    """Delta of every candidate in ``eids`` on ``n`` null replicates: {eid: array of n}.
+    """Detection statistic (:attr:`GroupTest.stat`) of every candidate in ``eids`` on ``n`` null
+    replicates: {eid: array of n}.
 
     Each replicate draws one set of form tolerances and sensor nuisances (module constants)
     for all points, runs the engine at every point (cached: the draws are seeded, so the same
@@ -398,6 +463,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
                "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 4,
+               "stat": "shape" if DETECT_BY_SHAPE else "delta",
                # each candidate's profile grid spans its bounds: a catalogue edit is a new null
                "bounds": [list(effect(e).bounds) for e in eids],
                "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
@@ -419,7 +485,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
             continue
         cal = calibrate(reps)
         for g in group_test(reps, cal, eids, roll_off):
-            out[g.id].append(g.delta)
+            out[g.id].append(g.stat)
         if keep is not None:
             keep.add(reps, cal)
     cache.mkdir(parents=True, exist_ok=True)
@@ -452,11 +518,11 @@ def fit_null(samples: np.ndarray) -> NullModel:
 
 
 def signature_pvalues(tests: list, nulls: dict) -> dict:
-    """eid -> (p, NullModel) of the observed Delta under the bootstrap null."""
+    """eid -> (p, NullModel) of the observed detection statistic under the bootstrap null."""
     out = {}
     for g in tests:
         nm = fit_null(nulls[g.id])
-        out[g.id] = (nm.sf(g.delta) if g.delta > 0 else 1.0, nm)
+        out[g.id] = (nm.sf(g.stat) if g.stat > 0 else 1.0, nm)
     return out
 
 
@@ -551,11 +617,12 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     """Whole-signature test of every catalogue candidate, for a recording in which no cell is
     significant on its own (the verdict was "none").
 
-    A candidate passes when its bootstrap-calibrated p < ALPHA / (number of candidates)
-    (Bonferroni), its fitted theta improves the held-out points (GLS chi^2) more than it
-    improves the null replicates' held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the
-    leave-one-training-point-out fits improve the left-out points more than the same fold
-    estimates improve the null replicates' (the same level). Of the passing candidates the
+    A candidate passes when the bootstrap-calibrated p of its detection statistic (the shape
+    statistic, module doc) < ALPHA / (number of candidates) (Bonferroni), its fitted theta
+    improves the held-out points (GLS chi^2) more than it improves the null replicates'
+    held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the leave-one-training-point-out
+    fits improve the left-out points more than the same fold estimates improve the null
+    replicates' (the same level). Of the passing candidates the
     one of largest Delta chi^2 is named when it leads the next by ``catalogue.STRONG_BIC``,
     else they are ambiguous: the p-value detects, the information criterion selects (until
     2026-12-23 the smallest p was named when it led by a decade; p-values far below the
@@ -621,20 +688,29 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
     info = {"replicates": int(min(len(v) for v in nulls.values())), "threshold_p": thr,
+            "statistic": "shape" if DETECT_BY_SHAPE else "Delta",
             "null": {e: {"mean": fit_null(v).mean, "sd": fit_null(v).sd} for e, v in nulls.items()},
-            "p": {f.id: f.signature_p for f in fits}}
+            "p": {f.id: f.signature_p for f in fits},
+            # the shape statistic of each candidate, the rung theta of its maximum and the
+            # amplitude there relative to the nominal model's (1: as the model predicts)
+            "shape": {g.id: {"statistic": g.shape, "theta": g.theta_shape, "amplitude": g.scale}
+                      for g in tests if g.shape is not None}}
 
-    def cells_of(sel):  # the located cells: the largest shares of each selected candidate's Delta
+    def cells_of(sel, detected=False):
+        """The located cells: the largest shares of each selected candidate's Delta (a named or
+        tied fit: where it explains the residual) or, ``detected``, of its detection statistic
+        (a significant candidate whose fit does not validate: where it was detected)."""
         out = []
         for f in sel:
             g = next(t for t in tests if t.id == f.id)
-            if g.contrib is None:
+            w = g.contrib_shape if detected and DETECT_BY_SHAPE and g.contrib_shape is not None else g.contrib
+            if w is None:
                 continue
-            for i in np.argsort(-g.contrib)[:SIGNATURE_CELLS]:
+            for i in np.argsort(-w)[:SIGNATURE_CELLS]:
                 lab, c = g.cells[i]
                 out.append({"channel": c[0], "frame": c[1], "order": c[2], "operating_point": lab,
                             "role": "train", "p": f.signature_p, "via": f"signature of {f.id}",
-                            "share_of_delta": float(g.contrib[i] / max(np.sum(g.contrib), 1e-300))})
+                            "share_of_delta": float(w[i] / max(np.sum(w), 1e-300))})
         return out
 
     if not passing:
@@ -644,15 +720,15 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             # no fit along them carries to the points it was not fitted on: a mismatch is
             # located and the catalogue does not explain it
             why = ("signature route: the recording departs from the nominal model along "
-                   + ", ".join(f"{f.id} (p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
+                   + ", ".join(f"{f.id} ({info['statistic']} p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
                    + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
                    + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}{_hp(f)}, leave-one-point-out "
                                f"gain {f.loo_gain:.1f}{_hp(f, 'loo_p')}" for f in significant) + ")")
             if not held:
                 why += "; with fewer than 4 operating points no point is held out"
-            return Verdict("unexplained", None, fits, why), cells_of(significant), dict(info, reason=why)
+            return Verdict("unexplained", None, fits, why), cells_of(significant, detected=True), dict(info, reason=why)
         b = fits[0]
-        why = (f"signature route: no candidate passes (best {b.id}: p {b.signature_p:.2g} against "
+        why = (f"signature route: no candidate passes (best {b.id}: {info['statistic']} p {b.signature_p:.2g} against "
                f"{thr:.2g}, held-out gain {b.heldout_gain:.1f}, leave-one-point-out gain {b.loo_gain:.1f})")
         if not held:
             why += "; with fewer than 4 operating points no point is held out, and this route names nothing"
@@ -663,9 +739,10 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     best = passing[0]
     tied = [f for f in passing[1:] if f.delta_bic > best.delta_bic - STRONG_BIC]
     located = cells_of([best] + tied)
-    why = (f"signature route (no single cell significant): {best.id} p {best.signature_p:.2g} < {thr:.2g} "
-           f"(bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, held-out gain "
-           f"{best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain {best.loo_gain:.1f}{_hp(best, 'loo_p')}")
+    why = (f"signature route (no single cell significant): {best.id} {info['statistic']} p {best.signature_p:.2g} "
+           f"< {thr:.2g} (bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, "
+           f"held-out gain {best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain "
+           f"{best.loo_gain:.1f}{_hp(best, 'loo_p')}")
     if len(passing) > 1 and not tied:
         nxt = passing[1]
         why += f"; next passing {nxt.id}: Delta chi^2 {nxt.delta_bic:.1f} (p {nxt.signature_p:.2g})"
