@@ -320,14 +320,15 @@ def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
     best = Fit("land_damping", 4.1, (0.0, 17.0), 0.0, 0.0, 100, 268.7, -2.0, 291.6, located_gain=0.92,
                loo_folds=folds)
     weak = Fit("gravity", 9.0, (0.0, 20.0), 0.0, 0.0, 100, 3.0, 5.0, 1.0, located_gain=0.5)
-    v = select([], None, [weak, best], located=True, n_located_points=3)
+    disc = [{"operating_point": f["left_out"]} for f in folds]  # discoveries at three points
+    v = select([], None, [weak, best], located=True, discoveries=disc)
     assert v.verdict == "unexplained" and v.effect is None
     assert "best land_damping (4.1 N s/m): Delta BIC 268.7, 92 %" in v.reason
     assert "leave-one-point-out gain -2.0 <= 0 (without 20000rpm/1000N the estimate is 13.9 N s/m" in v.reason
     assert "chi^2 gain is -123.0; the other folds +33.1, +87.9)" in v.reason
     assert "268.7 < 6" not in v.reason and "gravity" not in v.reason
     assert best.to_dict()["loo_folds"] == folds and "loo_folds" not in weak.to_dict()
-    v = select([], None, [weak], located=True, n_located_points=3)
+    v = select([], None, [weak], located=True, discoveries=disc)
     assert "best gravity" in v.reason and "Delta BIC 3.0 < 6" in v.reason and "without" not in v.reason
 
 
@@ -345,7 +346,7 @@ def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
                            "outer_ring_accel_z|cage|20x (p 3e-31)")
     assert "operating points near 20000rpm/1000N" in note
     assert single_point_note(disc[:1]).startswith("1 cell located at")
-    v = select([], None, [], located=True, n_located_points=1, discoveries=disc)
+    v = select([], None, [], located=True, discoveries=disc)
     assert v.verdict == "none" and v.reason.endswith(f"not a systematic mismatch ({note})")
 
 

@@ -708,16 +708,15 @@ def single_point_note(discoveries: list) -> str:
             f"{d['operating_point']} would show whether the mismatch is systematic")
 
 
-def select(points: list[PointData], cal: Calibration, fits: list, located: bool, n_located_points: int = 2,
-           discoveries: list = ()) -> Verdict:
+def select(points: list[PointData], cal: Calibration, fits: list, located: bool, discoveries: list = ()) -> Verdict:
     """Verdict from the fitted candidates (rules in the module doc of :mod:`bearing_model.diagnosis`).
 
-    ``n_located_points``: number of operating points with a discovery; a mismatch found at a
-    single point only is not taken as systematic (a missing physical effect acts at every
-    point; diagnosis.md: effects are told apart across operating points). ``discoveries``
-    (those of :func:`.locate.locate`): the reason of that "none" then says where they are
-    (:func:`single_point_note`)."""
+    ``discoveries``: those of :func:`.locate.locate`. A mismatch found at fewer than
+    ``MIN_LOCATED_POINTS`` operating points is not taken as systematic (a missing physical
+    effect acts at every point; diagnosis.md: effects are told apart across operating
+    points), and the reason of that "none" says where it is (:func:`single_point_note`)."""
     fits = sorted(fits, key=lambda f: (f.passes, f.delta_bic), reverse=True)
+    n_located_points = len({d["operating_point"] for d in discoveries})
     if located and n_located_points < MIN_LOCATED_POINTS:
         why = (f"discoveries at {n_located_points} operating point(s) only (< {MIN_LOCATED_POINTS}): "
                "not a systematic mismatch")

@@ -195,8 +195,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             fits[fits.index(f)] = g
             say(f"  refined {g.id}: theta {g.theta:.3g} {effect(g.id).unit}, Delta BIC {g.delta_bic:.1f}, "
                 f"90 % interval [{g.interval[0]:.3g}, {g.interval[1]:.3g}]")
-    n_pts = len({d["operating_point"] for d in loc.discoveries})
-    v = select(points, cal, fits, bool(train_cells), n_pts, loc.discoveries)
+    v = select(points, cal, fits, bool(train_cells), loc.discoveries)
     sig_located, sig_info = [], None
     if v.verdict == "none" and signature:
         # no cell is significant on its own: test every candidate's whole signature

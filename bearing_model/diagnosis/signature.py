@@ -271,6 +271,11 @@ class GroupTest:
         return self.shape if DETECT_BY_SHAPE and self.shape is not None else self.delta
 
 
+def detection_statistic() -> str:
+    """Name of the statistic the route detects by: "shape" or "Delta" (``DETECT_BY_SHAPE``)."""
+    return "shape" if DETECT_BY_SHAPE else "Delta"
+
+
 def _template(points, cal, eid, th, base):
     """Stacked change of the scored cells' prediction with candidate ``eid`` at ``th``;
     ``base``: the calibrated nominal prediction of every point (:func:`_bases`)."""
@@ -463,7 +468,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
     key_doc = {"points": [[p.spec.to_dict(), p.op.to_dict(), round(p.window, 9), sorted(p.run.noise_rms.items()),
                            sorted(p.run.channels), p.role, [str(c) for c in p.cells]] for p in points],
                "eids": list(eids), "n": n, "roll_off": roll_off, "engine": engine_fingerprint(), "v": 4,
-               "stat": "shape" if DETECT_BY_SHAPE else "delta",
+               "stat": detection_statistic(),
                # each candidate's profile grid spans its bounds: a catalogue edit is a new null
                "bounds": [list(effect(e).bounds) for e in eids],
                "chaos": [CHAOS_RUNS, CHAOS_PERTURBATION, all(p.chaos_var is not None for p in points)],
@@ -688,7 +693,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
     info = {"replicates": int(min(len(v) for v in nulls.values())), "threshold_p": thr,
-            "statistic": "shape" if DETECT_BY_SHAPE else "Delta",
+            "statistic": detection_statistic(),
             "null": {e: {"mean": fit_null(v).mean, "sd": fit_null(v).sd} for e, v in nulls.items()},
             "p": {f.id: f.signature_p for f in fits},
             # the shape statistic of each candidate, the rung theta of its maximum and the
