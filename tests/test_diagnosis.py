@@ -790,6 +790,39 @@ def test_score_counts_the_correction_of_out_of_catalogue_cases_answered_unexplai
     assert s["outside_corr_gain_median"] == pytest.approx(0.35)
 
 
+def test_score_splits_the_parameter_score_by_the_stated_precision():
+    """param_20pct_interval_le/gt_20pct: the correctly named cases split by the larger
+    half-width of their reported 90 % interval relative to the estimate (at 20 %, the
+    boundary included in "le"); the row builder computes it from the verdict's interval."""
+    from bearing_model.diagnosis.benchmark import _score, score_cases
+
+    def named(err, halfwidth):
+        return {"name": "e", "effect": "gas_drag", "expected": "gas_drag", "verdict": "named", "named": "gas_drag",
+                "top1": True, "top3": True, "located_right": True, "false_discovery": False,
+                "C1": True, "C2": False, "C3": True, "C4": True,
+                "param_rel_err": err, "param_covered": True, "param_interval_rel_halfwidth": halfwidth}
+
+    rows = [named(0.05, 0.1), named(0.25, 0.2), named(0.1, 0.5), named(0.4, 0.9), named(0.3, float("inf"))]
+    s = score_cases(rows)
+    assert s["param_within_20pct"][:2] == (2, 5)
+    assert s["param_20pct_interval_le_20pct"][:2] == (1, 2)
+    assert s["param_20pct_interval_gt_20pct"][:2] == (1, 3)
+    # a row of an older run without the half-width counts in neither band
+    old = named(0.0, 0.0)
+    del old["param_interval_rel_halfwidth"]
+    s = score_cases(rows + [old])
+    assert s["param_within_20pct"][:2] == (3, 6)
+    assert s["param_20pct_interval_le_20pct"][:2] == (1, 2)
+
+    rec = {"effect": "gas_drag", "theta": 8.0, "C4": True}
+    v = {"verdict": "named", "effect": "gas_drag", "candidates": [{"id": "gas_drag", "passes": True}],
+         "located": [], "parameter": {"value": 10.0, "interval": [7.0, 16.0]}}
+    row = _score(rec, v)
+    assert row["param_rel_err"] == pytest.approx(0.25)
+    assert row["param_interval_rel_halfwidth"] == pytest.approx(0.6)
+    assert row["param_covered"]
+
+
 def test_matched_filter_z_is_bounded_by_the_oracle_and_reaches_it_along_the_true_signature():
     """matched_filter_z (the nominal-signature oracle): Cauchy-Schwarz bound sqrt(sum s^2/var),
     reached by any positive multiple of s; 0 along an orthogonal template or a zero one; the

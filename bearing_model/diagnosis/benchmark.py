@@ -620,6 +620,8 @@ def _score(rec, v) -> dict:
             out["param_rel_err"] = abs(val - rec["theta"]) / abs(rec["theta"])
             lo, hi = v["parameter"]["interval"]
             out["param_covered"] = lo <= rec["theta"] <= hi
+            # the tool's own stated precision: the larger half-width of its 90 % interval, relative
+            out["param_interval_rel_halfwidth"] = max(hi - val, val - lo) / abs(val) if val else math.inf
         out["heldout_nrmse"] = v.get("nrmse", {})
     if rec["effect"] == "out_of_catalogue":  # the fitted correction's held-out NRMSE
         out["heldout_nrmse"] = v.get("nrmse", {})
@@ -630,6 +632,10 @@ def _score(rec, v) -> dict:
         out["signature_threshold_p"] = sr["threshold_p"]
     return out
 
+
+#: the score table splits the parameter score by the reported 90 % interval's relative
+#: half-width at this value (the issue's own 20 % tolerance)
+PARAM_STATED_PRECISION = 0.20
 
 #: bands of z_nominal_signature of the score table's power curve (the first starts at C4's 3.09)
 Z_NOMINAL_BANDS = ((-math.inf, 3.09), (3.09, 6.0), (6.0, 12.0), (12.0, math.inf))
@@ -678,6 +684,13 @@ def score_cases(rows: list) -> dict:
     s["param_within_20pct"] = (k, len(named), wilson(k, len(named)))
     k = sum(bool(r.get("param_covered")) for r in named)
     s["interval_coverage"] = (k, len(named), wilson(k, len(named)))
+    # the same split by the precision the tool states (a decomposition, as the z bands): the
+    # cases whose 90 % interval is within +/- PARAM_STATED_PRECISION of the estimate, and the rest
+    for tag, inside in (("le", True), ("gt", False)):
+        band = [r for r in named if "param_interval_rel_halfwidth" in r
+                and (r["param_interval_rel_halfwidth"] <= PARAM_STATED_PRECISION) == inside]
+        k = sum(r["param_rel_err"] <= 0.2 for r in band)
+        s[f"param_20pct_interval_{tag}_{100 * PARAM_STATED_PRECISION:.0f}pct"] = (k, len(band), wilson(k, len(band)))
     k = sum(r["false_discovery"] for r in ctrl)
     s["false_discoveries_controls"] = (k, len(ctrl), wilson(k, len(ctrl)))
     k = sum(r["verdict"] == "unexplained" for r in outc)
