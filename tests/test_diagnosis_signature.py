@@ -263,7 +263,7 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
     assert v.verdict == "named" and v.effect == "gravity"
     f = next(f for f in v.fits if f.id == "gravity")
     assert f.heldout_gain < 0 and f.heldout_p == pytest.approx(1 / 25) and f.passes
-    assert "null p 0.04 < 0.1" in v.reason
+    assert "null p 0.04 < 0.05" in v.reason
     v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 4.0)}, heldout_null=20.0)
     assert v.verdict == "unexplained"
     f = next(f for f in v.fits if f.id == "gravity")
@@ -274,12 +274,26 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
                           loo_null=-60.0)
     f = next(f for f in v.fits if f.id == "gravity")
     assert v.verdict == "named" and f.loo_gain < 0 and f.loo_p == pytest.approx(1 / 25) and f.passes
-    assert f"leave-one-point-out gain {f.loo_gain:.1f} (null p 0.04 < 0.1)" in v.reason
+    assert f"leave-one-point-out gain {f.loo_gain:.1f} (null p 0.04 < 0.05)" in v.reason
     v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 2.0)}, heldout_null=-50.0,
                           loo_null=20.0)
     f = next(f for f in v.fits if f.id == "gravity")
     assert v.verdict == "unexplained" and f.loo_gain > 0 and f.loo_p == 1.0 and not f.passes
     assert f.to_dict()["loo_null_p"] == 1.0
+    # a gain that one of the 24 replicates reaches (p 2/25) does not validate, on the held-out
+    # points or in leave-one-point-out: the fit must beat every replicate
+    top = np.sort(-50.0 + 3.0 * np.random.default_rng(5).standard_normal(24))[-2:]
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (float(top.mean()), 5.0)},
+                          heldout_null=-50.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.heldout_p == pytest.approx(2 / 25) and f.loo_p == pytest.approx(1 / 25)
+    assert v.verdict == "unexplained" and not f.passes and "null p 0.08 >= 0.05" in v.reason
+    top = np.sort(-60.0 + 3.0 * np.random.default_rng(6).standard_normal(24))[-2:]
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, float(top.mean()) / 2)},
+                          heldout_null=-50.0, loo_null=-60.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.heldout_p == pytest.approx(1 / 25) and f.loo_p == pytest.approx(2 / 25)
+    assert v.verdict == "unexplained" and not f.passes
     # the p-value: (1 + #{G_k >= G}) / (1 + n)
     assert S.heldout_pvalue(0.0, np.array([-1.0, -2.0, 1.0, 3.0])) == pytest.approx(3 / 5)
     assert S.heldout_pvalue(0.0, np.array([])) is None

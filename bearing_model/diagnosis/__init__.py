@@ -57,8 +57,9 @@ more (at least one), or as much evidence in them (the sum of -log10 p) or more, 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
 the catalogue), its fitted value improves the held-out points more than it improves the
-null replicates' held-out points (bootstrap p < 0.1) and its leave-one-point-out fits
-improve the left-out points. ``named``: the passing candidate of largest Delta chi^2 leads
+null replicates' held-out points and its leave-one-point-out fits improve the left-out
+points more than the same folds improve the replicates' (each bootstrap p < 0.05: better than
+all 24 replicates). ``named``: the passing candidate of largest Delta chi^2 leads
 the next passing one by >= 6 (one parameter each: the cell route's Delta BIC rule); ``ambiguous``
 otherwise; ``unexplained`` when none passes but some candidate's
 p-value is below the threshold (a mismatch is located along its template, and the fit along

@@ -556,7 +556,23 @@ def signature_pvalues(tests: list, nulls: dict) -> dict:
 # (LOO null p 0.04 in all); the 5 "unexplained" stay so. It costs about 0.5 s per candidate
 # below the threshold (the replicates are already built for the held-out test).
 
-HELDOUT_ALPHA = 0.1  #: level of the held-out test of a significant candidate (one-sided)
+#
+# The level of both tests was 0.1 until 2026-12-24: a fit passed when at most one of the 24
+# replicates reached its gain (p = 2/25 = 0.08). It is now 0.05: the fit must beat every
+# replicate, on the held-out points and in leave-one-point-out (p = 1/25 = 0.04, the
+# smallest these replicates can give). Measured on the three benchmark sets of 2026-12-24
+# (standard, fresh seeds 13000, blind seeds 48000; 58 candidates below the p threshold): the
+# named effect of every one of the 17 recordings named correctly by this route had both p
+# at 0.04; the one recording named wrongly, cage_imbalance_48001 of the blind set (gas_drag,
+# held-out gain +15.8 and leave-one-point-out gain -0.8, each reached by one replicate), had
+# both at 0.08 and becomes "unexplained". One other candidate stops passing, land_damping in
+# ball_diameter_variation_48013 (leave-one-point-out p 0.08), which was not named; that
+# verdict stays. Chosen after seeing that case; the fresh blind set of seeds 49000, run once
+# afterwards, is in benchmarks/DIAGNOSIS_RESULTS.md.
+
+HELDOUT_ALPHA = 0.05  #: level of the held-out and leave-one-point-out tests of a significant candidate (one-sided)
+# the smallest bootstrap p, 1 / (1 + NULL_REPLICATES), must be able to pass
+assert 1.0 / (1 + NULL_REPLICATES) < HELDOUT_ALPHA, "NULL_REPLICATES too few for HELDOUT_ALPHA"
 
 
 class HeldoutNull:
@@ -762,7 +778,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
 
 
 def _hp(f, which: str = "heldout_p") -> str:
-    """' (null p 0.04 < 0.1)' for a fit's held-out (``which`` "heldout_p") or leave-one-point-out
+    """' (null p 0.04 < 0.05)' for a fit's held-out (``which`` "heldout_p") or leave-one-point-out
     ("loo_p") test against the null replicates, '' when it was not run."""
     p = getattr(f, which)
     if p is None:
