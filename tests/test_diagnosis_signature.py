@@ -160,7 +160,7 @@ def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null:
     ids = list(catalogue.EFFECT_IDS)
     cells = [("a", ("cage_orbit", "cage", k)) for k in range(10)]
 
-    def group_test(pts, cal, eids, roll_off=True):
+    def group_test(pts, cal, eids, roll_off=True, shares=True):
         return [S.GroupTest(e, 1.0, deltas.get(e, 0.1), 1.0, 10, np.array([0.0, 1.0]), np.array([1.0, 0.0]),
                             np.linspace(1.0, 0.1, 10), cells,
                             *(() if shapes is None else (shapes.get(e, 0.1), 1.0, 0.5, np.linspace(0.1, 1.0, 10))))

@@ -289,9 +289,12 @@ def _bases(points, cal) -> list:
 
 
 def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool = True,
-               roles=("train",), n_grid: int = 41) -> list:
+               roles=("train",), n_grid: int = 41, shares: bool = True) -> list:
     """Whole-signature test of every candidate in ``eids`` on the points with ``roles``
-    (module doc). The templates must have been computed (:func:`.catalogue.compute_templates`)."""
+    (module doc). The templates must have been computed (:func:`.catalogue.compute_templates`).
+    ``shares``: also the per-cell shares of Delta and of the shape statistic (``contrib``,
+    ``contrib_shape``; the located cells); False leaves them None (the null replicates and
+    the leave-one-point-out folds use the statistics and theta only)."""
     from .catalogue import effect, refined_profile
 
     use = [p for p in points if p.role in roles]
@@ -325,13 +328,11 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
         shape = zs.get(th_s, 0.0) / phi
         # no rung points along the residual: no theta and no amplitude to report
         th_s, scale = (th_s, proj[th_s][0] / proj[th_s][1]) if shape > 0.0 else (0.0, 0.0)
-        contrib = contrib_shape = None
-        if grid[k] != 0.0:
-            t = proj[grid[k]][2]
-            contrib = t * G.solve(2.0 * r - t)
-        if shape > 0.0:
-            t = scale * proj[th_s][2]
-            contrib_shape = t * G.solve(2.0 * r - t)
+        def share(t):  # per-cell share of Q(r) - Q(r - t)
+            return t * G.solve(2.0 * r - t)
+
+        contrib = share(proj[grid[k]][2]) if shares and grid[k] != 0.0 else None
+        contrib_shape = share(scale * proj[th_s][2]) if shares and shape > 0.0 else None
         out.append(GroupTest(eid, float(grid[k]), float(d), phi, r.size, grid, q / phi, contrib, cells,
                              float(shape), float(th_s), float(scale), contrib_shape))
     return out
@@ -489,7 +490,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
         if reps is None:
             continue
         cal = calibrate(reps)
-        for g in group_test(reps, cal, eids, roll_off):
+        for g in group_test(reps, cal, eids, roll_off, shares=False):
             out[g.id].append(g.stat)
         if keep is not None:
             keep.add(reps, cal)
@@ -695,7 +696,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         if pval < thr and len(train) >= 2:
             th_loo = []
             for p_out in train:
-                g2 = group_test([q for q in train if q is not p_out], cal, [g.id])[0]
+                g2 = group_test([q for q in train if q is not p_out], cal, [g.id], shares=False)[0]
                 th_loo.append(g2.theta)
                 loo += point_gain([p_out], cal, g.id, g2.theta) / g.phi
             # as the cell route: the profile interval widened by the jackknife spread
