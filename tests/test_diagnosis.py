@@ -933,6 +933,11 @@ def test_nrmse_located_row_is_the_rms_of_the_channels_nrmse_and_independent_of_u
     after = math.sqrt(((0.002 / 0.012) ** 2 + 0.0) / 2)
     assert t["before"] == pytest.approx(before) and t["after"] == pytest.approx(after)
     assert t["gain"] == pytest.approx(1 - after / before) and t["channels"] == 2
+    # each channel's own row on its located cells: the probe mended, the torque not
+    bc = t["by_channel"]
+    assert bc["cage_y"]["before"] == pytest.approx(0.5) and bc["cage_y"]["after"] == pytest.approx(0.0)
+    assert bc["friction_torque"]["before"] == pytest.approx(0.002 / 0.012)
+    assert bc["friction_torque"]["gain"] == pytest.approx(0.0)
     t6 = table(1e6)
     assert t6["gain"] == pytest.approx(t["gain"]) and t6["before"] == pytest.approx(t["before"])
 

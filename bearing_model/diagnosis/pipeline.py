@@ -53,7 +53,13 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
     of each channel's NRMSE on its located cells, sqrt(mean_ch ||m - p||_ch^2 / ||m||_ch^2):
     dimensionless, and unchanged by a change of any channel's unit. (Until 2026-12-19 it was
     ||m - p|| / ||m|| over the located cells pooled, in which the accelerometer cells, of
-    order 1 m/s^2, outweighed the probe cells, of order 1e-5 m, by ten decades.)"""
+    order 1 m/s^2, outweighed the probe cells, of order 1e-5 m, by ten decades.) Its
+    ``by_channel`` holds each channel's row on its located cells: the RMS is led by the
+    channel of largest NRMSE, which may be a located mismatch the fitted term does not
+    address (race_defect_q of the quick benchmark, held out: the located cells of
+    outer_ring_accel_y 0.99 -> 0.025 and of outer_ring_accel_z 0.91 -> 0.25, those of the cage
+    speed, its cage order 10, where the nominal model predicts 3 to 11 x the recorded
+    amplitude, 2.28 -> 2.25; the row 1.53 -> 1.31)."""
     # (role, channel) -> [sum (m - b)^2, sum (m - a)^2, sum m^2]: over the channel's scored
     # cells (acc) and over its located cells only (loc)
     acc: dict = {}
@@ -85,12 +91,14 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         if mm > 0:
             out.setdefault(role, {})[ch] = row(math.sqrt(eb / mm), math.sqrt(ea / mm))
     squared: dict = {}  # role -> the channels' squared NRMSE on their located cells (before, after)
-    for (role, _), (eb, ea, mm) in loc.items():
+    by_channel: dict = {}  # role -> channel -> the row of its located cells
+    for (role, ch), (eb, ea, mm) in loc.items():
         if mm > 0:
             squared.setdefault(role, []).append((eb / mm, ea / mm))
+            by_channel.setdefault(role, {})[ch] = row(math.sqrt(eb / mm), math.sqrt(ea / mm))
     for role, sq in squared.items():
         r = row(math.sqrt(sum(x[0] for x in sq) / len(sq)), math.sqrt(sum(x[1] for x in sq) / len(sq)))
-        out.setdefault(role, {})["located"] = dict(r, channels=len(sq))
+        out.setdefault(role, {})["located"] = dict(r, channels=len(sq), by_channel=by_channel[role])
     return out
 
 

@@ -267,6 +267,10 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
         for chn, v in chans.items():
             name = chn if chn != "located" else f"located cells (RMS of {v.get('channels', '?')} channels' NRMSE)"
             L.append(f"| {role} | {name} | {v['before']:.3f} | {v['after']:.3f} | {100 * v['gain']:.1f} % |")
+            if chn == "located" and len(v.get("by_channel", {})) > 1:
+                for ch, w in v["by_channel"].items():
+                    L.append(f"| {role} | located cells of {ch} | {w['before']:.3f} | {w['after']:.3f} | "
+                             f"{100 * w['gain']:.1f} % |")
     L += ["", "## Figures", ""]
     for fn, cap in figs:
         if fn:
