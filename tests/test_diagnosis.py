@@ -818,9 +818,36 @@ def test_score_splits_the_parameter_score_by_the_stated_precision():
     v = {"verdict": "named", "effect": "gas_drag", "candidates": [{"id": "gas_drag", "passes": True}],
          "located": [], "parameter": {"value": 10.0, "interval": [7.0, 16.0]}}
     row = _score(rec, v)
+    assert row["named_route"] is None  # the candidate states no route
     assert row["param_rel_err"] == pytest.approx(0.25)
     assert row["param_interval_rel_halfwidth"] == pytest.approx(0.6)
     assert row["param_covered"]
+
+
+def test_score_splits_the_heldout_gain_by_the_route_that_named_the_effect():
+    """heldout_gain_ge_30pct_cells_route / _signature_route: the correctly named cases' held-out
+    located NRMSE gain counted by the route of the named candidate (the row builder takes it
+    from the verdict's candidates); a case named wrongly counts in neither."""
+    from bearing_model.diagnosis.benchmark import _score, score_cases
+
+    def row(gain, route, top1=True):
+        return {"name": "e", "effect": "gas_drag", "expected": "gas_drag", "verdict": "named", "named": "gas_drag",
+                "top1": top1, "top3": top1, "located_right": True, "false_discovery": False,
+                "C1": True, "C2": False, "C3": True, "C4": True, "named_route": route,
+                "heldout_nrmse": {"gain_located": gain, "worst_channel_change": 0.0}}
+
+    rows = [row(0.8, "cells"), row(0.2, "cells"), row(0.5, "signature"), row(0.01, "signature"),
+            row(0.02, "signature"), row(0.9, "signature", top1=False)]
+    s = score_cases(rows)
+    assert s["heldout_gain_ge_30pct"][:2] == (2, 5)
+    assert s["heldout_gain_ge_30pct_cells_route"][:2] == (1, 2)
+    assert s["heldout_gain_ge_30pct_signature_route"][:2] == (1, 3)
+
+    rec = {"effect": "gas_drag", "theta": 8.0, "C4": True}
+    v = {"verdict": "named", "effect": "gas_drag", "located": [], "parameter": {"value": 8.0, "interval": [7.0, 9.0]},
+         "candidates": [{"id": "misalignment", "passes": True, "route": "cells"},
+                        {"id": "gas_drag", "passes": True, "route": "signature"}]}
+    assert _score(rec, v)["named_route"] == "signature"
 
 
 def test_matched_filter_z_is_bounded_by_the_oracle_and_reaches_it_along_the_true_signature():

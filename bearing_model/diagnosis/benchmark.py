@@ -622,6 +622,9 @@ def _score(rec, v) -> dict:
             out["param_covered"] = lo <= rec["theta"] <= hi
             # the tool's own stated precision: the larger half-width of its 90 % interval, relative
             out["param_interval_rel_halfwidth"] = max(hi - val, val - lo) / abs(val) if val else math.inf
+        if got == "named":  # the route that named it: "cells" or "signature"
+            out["named_route"] = next((c.get("route") for c in v.get("candidates", []) if c["id"] == v.get("effect")),
+                                      None)
         out["heldout_nrmse"] = v.get("nrmse", {})
     if rec["effect"] == "out_of_catalogue":  # the fitted correction's held-out NRMSE
         out["heldout_nrmse"] = v.get("nrmse", {})
@@ -713,6 +716,15 @@ def score_cases(rows: list) -> dict:
     s["heldout_nrmse_gain_median"] = float(np.median(gains)) if gains else math.nan
     k = sum(g >= 0.30 for g in gains)
     s["heldout_gain_ge_30pct"] = (k, len(gains), wilson(k, len(gains)))
+    # the same by the route that named the effect: the whole-signature route names effects
+    # spread over hundreds of cells at 2-3 sigma each, whose located cells are the largest
+    # shares of its fit's Delta; each holds a small part of the effect against the noise
+    for route in ("cells", "signature"):
+        g = [r["heldout_nrmse"].get("gain_located") for r in det if r.get("top1") and r.get("heldout_nrmse")
+             and r.get("named_route") == route]
+        g = [x for x in g if x is not None]
+        k = sum(x >= 0.30 for x in g)
+        s[f"heldout_gain_ge_30pct_{route}_route"] = (k, len(g), wilson(k, len(g)))
     worst = [r["heldout_nrmse"].get("worst_channel_change") for r in det if r.get("top1") and r.get("heldout_nrmse")]
     worst = [w for w in worst if w is not None]
     k = sum(w >= -0.05 for w in worst)
@@ -748,14 +760,15 @@ def confusion(rows: list) -> tuple:
 def format_table(rows: list) -> str:
     """Score table and confusion matrix as text."""
     s = score_cases(rows)
-    lines = ["score                          k / n     rate    Wilson 95 %"]
+    w = max(30, *(len(k) for k in s))
+    lines = [f"{'score':{w}s} k / n     rate    Wilson 95 %"]
     for k, v in s.items():
         if isinstance(v, tuple):
             kk, n, (lo, hi) = v
             rate = kk / n if n else math.nan
-            lines.append(f"{k:30s} {kk:3d} / {n:<3d}  {rate:6.2f}   [{lo:.2f}, {hi:.2f}]")
+            lines.append(f"{k:{w}s} {kk:3d} / {n:<3d}  {rate:6.2f}   [{lo:.2f}, {hi:.2f}]")
         else:
-            lines.append(f"{k:30s} {v}")
+            lines.append(f"{k:{w}s} {v}")
     exp, got, m = confusion(rows)
     w = max(len(g) for g in got + exp) + 1
     lines.append("")
