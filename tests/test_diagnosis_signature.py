@@ -354,3 +354,30 @@ def test_null_replicates_hands_its_sets_to_the_held_out_null(tmp_path, monkeypat
     np.testing.assert_array_equal(kept.gains("race_defect", 2e-6), fresh)
     with pytest.raises(ValueError, match="keep must be a HeldoutNull of the same points"):
         S.null_replicates(points, ["race_defect"], n=3, cache_dir=cache, keep=S.HeldoutNull(points, n=2))
+
+
+def test_null_replicates_run_the_engine_at_the_null_tolerance(tmp_path, monkeypatch):
+    """A null replicate stands for a recording, of an exact process: its engine runs are at
+    NULL_RTOL, tighter than the nominal prediction's default rtol, and the cached null is
+    keyed by it (a change of NULL_RTOL computes a new null)."""
+    from bearing_model.diagnosis import simcache
+    from bearing_model.simulate import SimulationSettings
+
+    points, cache = _race_defect_points(tmp_path, monkeypatch)
+    assert S.NULL_RTOL < SimulationSettings().rtol
+    inner = simcache.simulate_channels
+    seen = []
+
+    def engine(spec, op, window, startup=0.0, settings=None, cache_dir=None):
+        seen.append(None if settings is None else settings.rtol)
+        return inner(spec, op, window, startup, settings, cache_dir)
+
+    monkeypatch.setattr(simcache, "simulate_channels", engine)
+    reps = S.replicate_set(points, 0, cache)
+    assert reps is not None and len(reps) == len(points)
+    assert seen == [S.NULL_RTOL] * len(points)
+    S.null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
+    monkeypatch.setattr(S, "NULL_RTOL", 0.5 * S.NULL_RTOL)
+    S.null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
+    assert len(list(cache.glob("null-*.json"))) == 2
+    assert seen[-1] == S.NULL_RTOL

@@ -104,6 +104,24 @@ fails leave-one-point-out (-22.9: the two 10000 rpm points, where the nominal wh
 another regime than the truth's, get worse); gravity_1021 goes from p 2.5e-4 to 1.2e-3 and
 pocket_wear_1003 from 1.5e-3 to 4.5e-3. Not adopted: it names nothing more and its controls
 were not re-measured.
+
+Null replicates at a tighter tolerance (``NULL_RTOL`` 1e-7, since 2026-12-24). A recording is
+of an exact process. The nominal prediction, its templates and its chaos re-runs are at the
+engine's default rtol 1e-6, where at 20,000 r/min the verlet integrator steps at 1.7 of its
+stability bound and amplifies round-off (the xfail of ``test_pure_thrust_symmetry``). The
+replicates stand for recordings, so they are run at 1e-7 and the nominal model's numerical
+error is part of the null (the rungs stay at 1e-6). Measured on a new machine, where the
+standard set's 60 controls with the replicates at 1e-6 gave 6 false discoveries (0 in the
+earlier machine's runs of the same seeds: the chaotic whirl makes every run depend on the
+floating-point details). Over its 60 controls and the 60 of two fresh sets (seeds 51000,
+53000), the p-values below 0.05 / 0.01 / the threshold went from 91 / 44 / 16 of 1320 to
+54 / 21 / 5, and the false discoveries from 9 to 4. The 78 effect cases of the same three
+sets that pass C4 lost two names to "unexplained": misalignment_52032 and pocket_wear_50003,
+whose held-out gains of 3.9 and 9.1 two of the new replicates reach (null p 0.12). The
+standard set's 24 effect cases kept every verdict and estimate. With the replicates at 1e-8
+the standard controls give the same counts (27 / 11 / 2 of 660 against 27 / 10 / 2, 2 false
+discoveries), so what matters is the replicate being more exact than the prediction, not its
+matching the benchmark truth's own 1e-7.
 """
 from __future__ import annotations
 
@@ -375,6 +393,18 @@ NULL_GAIN_SD = 0.02        #: sensor gain error [-]
 NULL_OFFSET_SD = 20e-6     #: probe offset [m]
 NULL_RUNOUT = (0.3e-6, 0.8e-6)  #: y-probe runout amplitude at 1x cage [m]
 NULL_ROLL_OFF_HZ = (5000.0, 50000.0)  #: first-order sensor cut-off, log-uniform [Hz]
+#: integrator tolerance of a null replicate's engine run: a recording is of an exact process,
+#: the nominal prediction is at the engine's default rtol 1e-6, so a replicate stands for the
+#: recording at a tighter tolerance and the nominal model's numerical error is in the null
+NULL_RTOL = 1e-7
+
+
+def null_settings():
+    """The engine settings of a null replicate's run (``NULL_RTOL``, the cache's output spacing)."""
+    from ..simulate import SimulationSettings
+    from .simcache import OUTPUT_INTERVAL
+
+    return SimulationSettings(rtol=NULL_RTOL, output_interval=OUTPUT_INTERVAL)
 
 
 def null_spec(spec, k: int):
@@ -425,6 +455,7 @@ def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: boo
     replicates, for the progress message only."""
     from .simcache import STARTUP, simulate_channels
 
+    settings = null_settings()
     rng = np.random.default_rng([NULL_SEED, k, 1])
     nuis = {"gain": {ch: 1.0 + NULL_GAIN_SD * rng.standard_normal() for ch in GAIN_CHANNELS},
             "offset": {ch: NULL_OFFSET_SD * rng.standard_normal() for ch in ("cage_y", "cage_z")},
@@ -434,7 +465,7 @@ def replicate_set(points: list[PointData], k: int, cache_dir=None, roll_off: boo
     for p in points:
         if progress:
             progress(f"  null replicate {k + 1}{'' if n is None else f'/{n}'} at {p.label}")
-        ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, cache_dir=cache_dir)
+        ch = simulate_channels(null_spec(p.spec, k), p.op, p.window, STARTUP, settings=settings, cache_dir=cache_dir)
         if ch["_status"] != "ok" or ch["t"].size != p.sim_channels["t"].size:
             return None
         reps.append(_replicate_point(p, ch, nuis, np.random.default_rng([NULL_SEED, k, 2 + len(reps)])))
@@ -478,7 +509,7 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
                                                   for p in points for e in eids
                                                   for r in p.templates.get(e, []))).hexdigest(),
                "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_STIFFNESS, NULL_GAIN_SD,
-                       NULL_OFFSET_SD, NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ]}
+                       NULL_OFFSET_SD, NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ, NULL_RTOL]}
     key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     f = cache / f"null-{key}.json"
@@ -665,7 +696,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
 
         jobs = ladder_jobs(points, eids)
         for p in points:
-            jobs += [(null_spec(p.spec, k), p.op, p.window) for k in range(NULL_REPLICATES)]
+            jobs += [(null_spec(p.spec, k), p.op, p.window, null_settings()) for k in range(NULL_REPLICATES)]
             jobs += [(s, p.op, p.window) for s in chaos_specs(p)]
         say(f"signature route: candidate templates and null replicates on {workers} processes")
         prefetch(jobs, cache_dir, workers)
