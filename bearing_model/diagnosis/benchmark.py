@@ -711,22 +711,24 @@ def score_cases(rows: list) -> dict:
     nd = [r for r in eff if not r.get("C4")]
     k = sum(r["verdict"] == "none" for r in nd)
     s["undetectable_answered_none"] = (k, len(nd), wilson(k, len(nd)))
-    gains = [r["heldout_nrmse"].get("gain_located") for r in det if r.get("top1") and r.get("heldout_nrmse")]
-    gains = [g for g in gains if g is not None]
+    # the correctly named C4 cases with a held-out NRMSE table
+    held = [r for r in det if r.get("top1") and r.get("heldout_nrmse")]
+
+    def located_gains(rows_):
+        return [g for g in (r["heldout_nrmse"].get("gain_located") for r in rows_) if g is not None]
+
+    gains = located_gains(held)
     s["heldout_nrmse_gain_median"] = float(np.median(gains)) if gains else math.nan
     k = sum(g >= 0.30 for g in gains)
     s["heldout_gain_ge_30pct"] = (k, len(gains), wilson(k, len(gains)))
     # the same by the route that named the effect: the whole-signature route names effects
-    # spread over hundreds of cells at 2-3 sigma each, whose located cells are the largest
-    # shares of its fit's Delta; each holds a small part of the effect against the noise
+    # no cell of which is significant on its own, and its 'after' prediction keeps only the
+    # cell changes the form members agree on, so its located cells change little
     for route in ("cells", "signature"):
-        g = [r["heldout_nrmse"].get("gain_located") for r in det if r.get("top1") and r.get("heldout_nrmse")
-             and r.get("named_route") == route]
-        g = [x for x in g if x is not None]
+        g = located_gains([r for r in held if r.get("named_route") == route])
         k = sum(x >= 0.30 for x in g)
         s[f"heldout_gain_ge_30pct_{route}_route"] = (k, len(g), wilson(k, len(g)))
-    worst = [r["heldout_nrmse"].get("worst_channel_change") for r in det if r.get("top1") and r.get("heldout_nrmse")]
-    worst = [w for w in worst if w is not None]
+    worst = [w for w in (r["heldout_nrmse"].get("worst_channel_change") for r in held) if w is not None]
     k = sum(w >= -0.05 for w in worst)
     s["heldout_no_channel_worse_5pct"] = (k, len(worst), wilson(k, len(worst)))
     # calibration of the whole-signature route's bootstrap null: on controls, the fraction of

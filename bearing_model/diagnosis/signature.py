@@ -695,8 +695,9 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         from .simcache import prefetch
 
         jobs = ladder_jobs(points, eids)
+        ns = null_settings()
         for p in points:
-            jobs += [(null_spec(p.spec, k), p.op, p.window, null_settings()) for k in range(NULL_REPLICATES)]
+            jobs += [(null_spec(p.spec, k), p.op, p.window, ns) for k in range(NULL_REPLICATES)]
             jobs += [(s, p.op, p.window) for s in chaos_specs(p)]
         say(f"signature route: candidate templates and null replicates on {workers} processes")
         prefetch(jobs, cache_dir, workers)
