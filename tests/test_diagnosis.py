@@ -481,6 +481,30 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     for k in ("verdict", "effect", "candidates", "parameter", "located"):
         assert k in saved
     assert (tmp_path / "out" / "report.md").exists() and (tmp_path / "out" / "located_heatmap.png").exists()
+    assert saved["explains_check"]["kept"] and saved["explains_check"]["effect"] == "race_defect"
+
+
+def test_the_explanation_check_judges_the_fit_not_the_shrunk_prediction(tmp_path, cache, monkeypatch):
+    """check_explains judges the named effect's fit: with the report's 'after' prediction
+    forced to predict every cell unchanged (as if the form members disagreed everywhere), it
+    locates what the nominal model does, and the race defect stays named, its fit clearing
+    the located cells."""
+    import bearing_model.diagnosis.formerror as formerror
+    from bearing_model.diagnosis import diagnose
+    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+
+    def unchanged(points, eid, members):
+        return ({p.label: np.zeros_like(p.nom) for p in points},
+                {"cells": 0, "kept": 0, "zeroed": 0, "median_factor_kept": None})
+
+    monkeypatch.setattr(formerror, "after_change", unchanged)
+    generate_case(CaseSpec("defect", 4, "race_defect", 3e-6, OPS4), tmp_path / "rec", cache_dir=cache, workers=2)
+    v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, report=False, workers=2)
+    assert v["verdict"] == "named" and v["effect"] == "race_defect"
+    ck = v["explains_check"]
+    assert ck["kept"] and ck["located_after"] < ck["located_before"]
+    # the 'after' prediction, the nominal model's, leaves every located cell located
+    assert v["located_after_fit"] == ck["located_before"] > 0
 
 
 def test_end_to_end_control_is_none(tmp_path, cache):

@@ -53,6 +53,8 @@ cells is then fitted and reported as a fitted term. A ``named`` verdict of
 either route whose fitted effect leaves as many cells located as the nominal model did, or
 more (at least one), or as much evidence in them (the sum of -log10 p) or more, is turned
 ``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch as it removes.
+The check is of the effect's fit, not of the report's 'after' prediction (the fitted change
+shrunk to what the form members agree on).
 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
 a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over

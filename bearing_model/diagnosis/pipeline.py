@@ -107,38 +107,52 @@ def mismatch_evidence(located) -> float:
     return float(sum(-math.log10(max(d["p"], 1e-300)) for d in located.discoveries))
 
 
-def check_explains(v, loc, after) -> tuple:
+def check_explains(v, loc, fitted) -> tuple:
     """``(verdict, figures)``: a ``named`` verdict kept when its fitted effect reduces the
     located mismatch, else turned ``unexplained``. ``figures`` (``verdict.json``'s
     ``explains_check``; None when nothing named was checked): the effect, the cells located
     before and after, those after in cells the nominal model matched, the evidence before and
     after, and ``kept``.
 
-    ``loc``: the discoveries against the calibrated nominal model; ``after``: those against
-    the model with the named effect fitted (the 'after' prediction of the report), both by
-    :func:`.locate.locate` over the training and held-out points. An effect that explains the
-    mismatch leaves fewer cells located than the nominal did, and less evidence in them
-    (:func:`mismatch_evidence`). One that leaves as many cells or more (at least one), or as
-    much evidence or more, adds where it predicts its own signature as much mismatch as it
-    removes: the catalogue does not explain the recording. Both are judged at their null
-    point, no reduction.
+    ``loc``: the discoveries against the calibrated nominal model; ``fitted``: those against
+    the model with the named effect at its estimate (its fitted cell change, with the sensor
+    cut-off profiled with it), both by :func:`.locate.locate` over the training and held-out
+    points. An effect that explains the mismatch leaves fewer cells located than the nominal
+    did, and less evidence in them (:func:`mismatch_evidence`). One that leaves as many cells
+    or more (at least one), or as much evidence or more, adds where it predicts its own
+    signature as much mismatch as it removes: the catalogue does not explain the recording.
+    Both are judged at their null point, no reduction.
 
-    Measured (2026-12-23) on the 30 named verdicts of the standard and fresh benchmark sets,
-    all of them right: after / before of 0/0 in 8; otherwise at most 3/7, 2/4, 2/5, 1/2 cells,
-    and evidence ratios of at most 0.65 (gravity_1020, 9.6 against 14.8), 0.49 and 0.38. On
-    the out-of-catalogue effect (outer-raceway waviness of order 2 Z + 3), named race_defect
-    until then: at 3 um, 5 x the benchmark's amplitude, cells 16/14 and 24/22 (seed 15, five
-    and six points) and 22/20, 24/21, 19/18, 17/17 (four fresh seeds), evidence ratios
-    0.96-1.18; at 6 um cells 37/39, 38/40, 39/44, 32/34, 31/32 (fewer) but evidence ratios
-    1.36-2.25 (the cells it adds carry 662-1214 of it). benchmarks/DIAGNOSIS_RESULTS.md.
+    The check is of the fit, not of the report's 'after' prediction, which keeps only the
+    cell changes the form members agree on (:func:`.formerror.after_change`): that one asks
+    how much of the change a prediction can rely on, and it often predicts a located cell
+    unchanged (the members disagree there by as much as the change). Until 2026-12-24 the
+    check was of the 'after' prediction. On the benchmark's six effect sets of 2026-12-24
+    (162 cases) that turned four right names "unexplained", each with its located cells left
+    as they were: gravity_48021 and _50021 of the cell route (2/2 cells after / before each,
+    cage_y's DC, where the probe offsets are calibrated), pocket_wear_52007 and
+    traction_change_52020 of the signature route (1/1, a held-out cage order 1, and 3/3).
+    Their fits give 0/2, 0/2, 0/1 and 1/3. Of the 110 names that reached the check, the fits
+    keep the 109 right ones and turn the one wrong one "unexplained" (land_damping_48008
+    named thermal_contraction: 5/5 cells with its fit, 3/5 with the 'after' prediction).
+    benchmarks/DIAGNOSIS_RESULTS.md.
+
+    Measured (2026-12-23, on the 'after' prediction) on the 30 named verdicts of the standard
+    and fresh benchmark sets, all of them right: after / before of 0/0 in 8; otherwise at most
+    3/7, 2/4, 2/5, 1/2 cells, and evidence ratios of at most 0.65 (gravity_1020, 9.6 against
+    14.8), 0.49 and 0.38. On the out-of-catalogue effect (outer-raceway waviness of order
+    2 Z + 3), named race_defect until then: at 3 um, 5 x the benchmark's amplitude, cells
+    16/14 and 24/22 (seed 15, five and six points) and 22/20, 24/21, 19/18, 17/17 (four fresh
+    seeds), evidence ratios 0.96-1.18; at 6 um cells 37/39, 38/40, 39/44, 32/34, 31/32
+    (fewer) but evidence ratios 1.36-2.25 (the cells it adds carry 662-1214 of it).
     """
-    if v.verdict != "named" or after is None:
+    if v.verdict != "named" or fitted is None:
         return v, None
-    n0, n1 = len(loc.discoveries), len(after.discoveries)
-    e0, e1 = mismatch_evidence(loc), mismatch_evidence(after)
+    n0, n1 = len(loc.discoveries), len(fitted.discoveries)
+    e0, e1 = mismatch_evidence(loc), mismatch_evidence(fitted)
     key = lambda d: (d["operating_point"], cell_of(d))  # noqa: E731
     fig = {"effect": v.effect, "located_before": n0, "located_after": n1,
-           "located_after_new": len({key(d) for d in after.discoveries} - {key(d) for d in loc.discoveries}),
+           "located_after_new": len({key(d) for d in fitted.discoveries} - {key(d) for d in loc.discoveries}),
            "evidence_before": e0, "evidence_after": e1, "kept": n1 == 0 or (n1 < n0 and e1 < e0)}
     if fig["kept"]:
         return v, fig
@@ -215,7 +229,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         else:
             v = dataclasses.replace(v, fits=v.fits + sv.fits, reason=v.reason + "; " + sv.reason)
         say(f"  {sv.reason}")
-    extra, after_info, interval_notes = None, None, []
+    extra, after_info, interval_notes, fit_extra = None, None, [], None
     if v.effect is not None:
         best = next(f for f in v.fits if f.id == v.effect)
         est_cells = None
@@ -244,6 +258,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
         shifts = member_shifts(points, cal, named.id, named.theta, members=members, cells=est_cells)
         robust = after_change(points, named.id, members)
+        fit_extra = extra  # the fitted change, which check_explains judges
         if robust is not None:
             extra, after_info = robust
             say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept (median "
@@ -258,7 +273,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]" if shifts else
                "none (the refit on the nominal form's own template is 0, or its runs stopped)"))
     after = locate(points, cal, extra=extra) if extra is not None else None
-    v, checked = check_explains(v, loc, after)
+    v, checked = check_explains(v, loc, after if fit_extra is extra else locate(points, cal, extra=fit_extra))
     if checked is not None and not checked["kept"]:
         say(f"  {v.reason}")
         extra, after_info, interval_notes, after = None, None, [], None
