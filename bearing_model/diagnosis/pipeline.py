@@ -318,8 +318,10 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "points": [{"label": p.label, "role": p.role, "run": p.run.name, "window_s": p.window} for p in points],
         "nrmse": {"per_role": nr, "gain_located": held.get("located", {}).get("gain"),
                   "worst_channel_change": (min((d["gain"] for k, d in held.items() if k != "located"), default=None))},
+        # cells located with the report's 'after' prediction (the named effect's change shrunk
+        # to what the form members agree on, or the correction of an unexplained residual)
         "located_after_fit": None if after is None else len(after.discoveries),
-        # the named effect's check of :func:`check_explains` (None when nothing was named)
+        # the named effect's check of :func:`check_explains`, of its fit (None when nothing was named)
         "explains_check": checked,
         "after_prediction": after_info,
         "warnings": warns,
