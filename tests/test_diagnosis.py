@@ -482,6 +482,9 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
         assert k in saved
     assert (tmp_path / "out" / "report.md").exists() and (tmp_path / "out" / "located_heatmap.png").exists()
     assert saved["explains_check"]["kept"] and saved["explains_check"]["effect"] == "race_defect"
+    ck = saved["explains_check"]
+    assert (f"with the effect at its fitted value {ck['located_after']} of the {ck['located_before']} located cells "
+            "stay located") in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_the_explanation_check_judges_the_fit_not_the_shrunk_prediction(tmp_path, cache, monkeypatch):

@@ -161,6 +161,14 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   f"{ap['kept']} kept (median factor {ap['median_factor_kept'] or 0.0:.2f}), {ap['zeroed']} predicted "
                   "unchanged (the members disagree on them by as much as the change). The orbit and time-series "
                   "overlays are the engine run at the fitted value.", ""]
+        ck = res.get("explains_check")
+        if ck and ck.get("kept"):
+            L += [f"The name reduces the located mismatch (bearing_model.diagnosis.pipeline.check_explains, judged on "
+                  f"the fit): with the effect at its fitted value {ck['located_after']} of the {ck['located_before']} "
+                  f"located cells stay located (evidence, the sum of -log10 p, {ck['evidence_after']:.1f} against "
+                  f"{ck['evidence_before']:.1f})"
+                  + (f"; with the 'after' prediction {res['located_after_fit']} do." if res.get("located_after_fit")
+                     is not None else "."), ""]
         if ro:
             L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
                   + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "
