@@ -162,7 +162,10 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   "unchanged (the members disagree on them by as much as the change). The orbit and time-series "
                   "overlays are the engine run at the fitted value.", ""]
         ck = res.get("explains_check")
-        if ck and ck.get("kept"):
+        if ck and ck.get("kept") and ck["located_before"] == 0:
+            L += ["No cell is located with the nominal model, nor with the effect at its fitted value "
+                  "(bearing_model.diagnosis.pipeline.check_explains): the whole signature named it.", ""]
+        elif ck and ck.get("kept"):
             L += [f"The name reduces the located mismatch (bearing_model.diagnosis.pipeline.check_explains, judged on "
                   f"the fit): with the effect at its fitted value {ck['located_after']} of the {ck['located_before']} "
                   f"located cells stay located (evidence, the sum of -log10 p, {ck['evidence_after']:.1f} against "
