@@ -317,7 +317,9 @@ def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
     folds = [{"left_out": "10000rpm/1000N", "theta": 4.1, "gain": 33.1},
              {"left_out": "15000rpm/1000N", "theta": 2.5, "gain": 87.9},
              {"left_out": "20000rpm/1000N", "theta": 13.9, "gain": -123.0}]
-    best = Fit("land_damping", 4.1, (0.0, 17.0), 0.0, 0.0, 100, 268.7, -2.0, 291.6, located_gain=0.92,
+    # the held-out points lose too: with them the out-of-sample gain is -7.0 (no rescue by the
+    # majority of folds, test_most_folds_improving_and_a_positive_out_of_sample_gain_validate)
+    best = Fit("land_damping", 4.1, (0.0, 17.0), 0.0, 0.0, 100, 268.7, -2.0, -5.0, located_gain=0.92,
                loo_folds=folds)
     weak = Fit("gravity", 9.0, (0.0, 20.0), 0.0, 0.0, 100, 3.0, 5.0, 1.0, located_gain=0.5)
     disc = [{"operating_point": f["left_out"]} for f in folds]  # discoveries at three points
@@ -330,6 +332,37 @@ def test_an_unexplained_verdict_says_which_rule_the_best_candidate_misses():
     assert best.to_dict()["loo_folds"] == folds and "loo_folds" not in weak.to_dict()
     v = select([], None, [weak], located=True, discoveries=disc)
     assert "best gravity" in v.reason and "Delta BIC 3.0 < 6" in v.reason and "without" not in v.reason
+
+
+def test_most_folds_improving_and_a_positive_out_of_sample_gain_validate():
+    """Leave-one-point-out (catalogue.Fit.loo_validates): a fit whose folds' sum is not positive
+    passes when most folds improve their left-out point and the gain of every point scored by
+    a fit that did not see it (folds + held-out points) is positive; the reason says so. The
+    folds are land_damping_56008's of the benchmark (one fold cannot pin a saturating effect)."""
+    from bearing_model.diagnosis.catalogue import Fit, select
+
+    def fit(gains, heldout, eid="land_damping", dbic=335.8):
+        folds = [{"left_out": f"p{i}", "theta": 4.5, "gain": g} for i, g in enumerate(gains)]
+        return Fit(eid, 4.5, (0.0, 15.3), 0.0, 0.0, 100, dbic, float(sum(gains)), heldout, located_gain=0.96,
+                   loo_folds=folds)
+
+    ld = fit([34.6, 30.5, 56.7, -122.4], 212.2)
+    assert ld.loo_gain < 0 and ld.loo_validates and ld.passes
+    disc = [{"operating_point": p} for p in ("p0", "p1", "p2")]
+    v = select([], None, [ld], located=True, discoveries=disc)
+    assert v.verdict == "named" and v.effect == "land_damping"
+    assert ("leave-one-point-out chi^2 gain -0.6 (<= 0, but 3 of 4 folds improve their left-out point and "
+            "with the held-out gain 212.2 the out-of-sample gain is 211.6 > 0)") in v.reason
+    # the held-out points do not make up the folds' loss
+    assert not fit([34.6, 30.5, 56.7, -122.4], 0.5).passes
+    # one fold lost far more than the others and the held-out points gained: refused
+    assert not fit([10.0, 16.0, 18.0, -218.0], 11.1, "traction_change").passes
+    # half of the folds improving is not most of them
+    assert not fit([60.0, 50.0, -55.0, -56.0], 300.0).passes
+    # a positive sum validates as before, whatever the held-out points
+    assert fit([5.0, 4.0, -1.0, -2.0], -50.0).loo_validates
+    # without folds (fewer than two training points) nothing rescues a sum that is not positive
+    assert not Fit("gravity", 9.8, (0.0, 20.0), 0.0, 0.0, 100, 40.0, 0.0, 30.0, located_gain=0.9).passes
 
 
 def test_a_mismatch_at_one_point_says_where_and_what_would_tell():

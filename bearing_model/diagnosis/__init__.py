@@ -42,8 +42,9 @@ module              responsibility
 
 Verdict rules (:func:`.catalogue.select`): a candidate *passes* when Delta BIC >= 6 over the
 calibrated nominal model (chi^2 differences divided by the overdispersion), its leave-one-
-operating-point-out chi^2 gain is positive and it explains >= 20 % of the located cells'
-chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
+operating-point-out chi^2 gain is positive (or most folds improve their left-out point and,
+with the held-out points' gain, the out-of-sample gain is positive) and it explains >= 20 % of
+the located cells' chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
 several passing candidates within 6 (the report names the measurement that separates the
 leading two); ``none``: no cell survives the false-discovery control (candidates are then
 not fitted), or the discoveries sit at a single operating point only (not systematic);
