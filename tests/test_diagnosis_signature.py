@@ -264,6 +264,15 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
     f = next(f for f in v.fits if f.id == "gravity")
     assert f.heldout_gain < 0 and f.heldout_p == pytest.approx(1 / 25) and f.passes
     assert "null p 0.04 < 0.05" in v.reason
+    # verdict.json keeps what the two p-values were taken against: the folds (one per training
+    # point, summing to the leave-one-point-out gain) and the 24 replicates' gains
+    d = f.to_dict()
+    assert [x["left_out"] for x in d["loo_folds"]] == ["a", "b"]
+    assert sum(x["gain"] for x in d["loo_folds"]) == pytest.approx(f.loo_gain)
+    assert len(d["null_gains"]["heldout"]) == len(d["null_gains"]["loo"]) == 24
+    assert S.heldout_pvalue(f.heldout_gain, np.array(d["null_gains"]["heldout"])) == d["heldout_null_p"]
+    assert S.heldout_pvalue(f.loo_gain, np.array(d["null_gains"]["loo"])) == d["loo_null_p"]
+    assert "null_gains" not in next(g for g in v.fits if g.signature_p >= g.signature_threshold).to_dict()
     v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 4.0)}, heldout_null=20.0)
     assert v.verdict == "unexplained"
     f = next(f for f in v.fits if f.id == "gravity")

@@ -467,8 +467,11 @@ class Fit:
     #: (:meth:`.signature.HeldoutNull.loo_gains`); None: not tested (then loo_gain > 0 decides)
     loo_p: float | None = None
     #: the leave-one-point-out folds: ``{"left_out": label, "theta": estimate without it,
-    #: "gain": that point's chi^2 gain at it / overdispersion}`` (cell route)
+    #: "gain": that point's chi^2 gain at it / overdispersion}`` (both routes)
     loo_folds: list = field(default_factory=list)
+    #: signature route: the null replicates' gains the two bootstrap p-values were taken
+    #: against, ``{"heldout": [...], "loo": [...]}`` (one per replicate; empty: not tested)
+    null_gains: dict = field(default_factory=dict)
 
     @property
     def passes(self) -> bool:
@@ -502,7 +505,8 @@ class Fit:
                 **({"signature_p": float(self.signature_p), "signature_threshold_p": float(self.signature_threshold),
                     "heldout_null_p": None if self.heldout_p is None else float(self.heldout_p),
                     "heldout_threshold_p": self.heldout_threshold,
-                    "loo_null_p": None if self.loo_p is None else float(self.loo_p)}
+                    "loo_null_p": None if self.loo_p is None else float(self.loo_p),
+                    **({"null_gains": {k: list(v) for k, v in self.null_gains.items()}} if self.null_gains else {})}
                    if self.route == "signature" else {}),
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}

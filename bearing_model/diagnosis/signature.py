@@ -722,22 +722,28 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         hp = None
         loo = 0.0
         lp = None
+        folds, null_gains = [], {}
         if pval < thr and held:
             say(f"signature route: held-out test of {g.id} on the null replicates")
-            hp = heldout_pvalue(hg, hnull.gains(g.id, g.theta))
+            null_gains["heldout"] = hnull.gains(g.id, g.theta)
+            hp = heldout_pvalue(hg, null_gains["heldout"])
         if pval < thr and len(train) >= 2:
             th_loo = []
             for p_out in train:
                 g2 = group_test([q for q in train if q is not p_out], cal, [g.id], shares=False)[0]
                 th_loo.append(g2.theta)
-                loo += point_gain([p_out], cal, g.id, g2.theta) / g.phi
+                gain = point_gain([p_out], cal, g.id, g2.theta) / g.phi
+                loo += gain
+                folds.append({"left_out": p_out.label, "theta": float(g2.theta), "gain": float(gain)})
             # as the cell route: the profile interval widened by the jackknife spread
             interval = jackknife_widen(interval, g.theta, th_loo, effect(g.id).bounds)
             if held:
-                lp = heldout_pvalue(loo, hnull.loo_gains(g.id, th_loo))
+                null_gains["loo"] = hnull.loo_gains(g.id, th_loo)
+                lp = heldout_pvalue(loo, null_gains["loo"])
         f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
                 float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
-                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA, loo_p=lp)
+                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA, loo_p=lp,
+                loo_folds=folds, null_gains={k: [float(x) for x in v] for k, v in null_gains.items()})
         fits.append(f)
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
