@@ -302,7 +302,10 @@ def test_the_held_out_gain_is_judged_against_the_null_replicates(monkeypatch):
                           heldout_null=-50.0, loo_null=-60.0)
     f = next(f for f in v.fits if f.id == "gravity")
     assert f.heldout_p == pytest.approx(1 / 25) and f.loo_p == pytest.approx(2 / 25)
-    assert v.verdict == "unexplained" and not f.passes
+    # ... which now validates through the out-of-sample gain, the held-out points' lead (5
+    # against about -50) carrying the total past every replicate's while the folds beat
+    # their median (test_folds_that_some_replicates_reach_validate_with_the_out_of_sample_gain)
+    assert f.oos_p == pytest.approx(1 / 25) and v.verdict == "named" and f.passes
     # the p-value: (1 + #{G_k >= G}) / (1 + n)
     assert S.heldout_pvalue(0.0, np.array([-1.0, -2.0, 1.0, 3.0])) == pytest.approx(3 / 5)
     assert S.heldout_pvalue(0.0, np.array([])) is None
@@ -390,3 +393,34 @@ def test_null_replicates_run_the_engine_at_the_null_tolerance(tmp_path, monkeypa
     S.null_replicates(points, ["race_defect"], n=2, cache_dir=cache)
     assert len(list(cache.glob("null-*.json"))) == 2
     assert seen[-1] == S.NULL_RTOL
+
+
+def test_folds_that_some_replicates_reach_validate_with_the_out_of_sample_gain(monkeypatch):
+    """Signature route (catalogue.Fit.loo_validates): a leave-one-point-out gain that some
+    null replicates reach validates when the out-of-sample gain (held-out + folds, each
+    replicate's two gains summed) beats every replicate's and the folds' gain beats the
+    replicates' median; not when the folds do worse than most replicates, however far the
+    held-out points lead, nor without the held-out test passing."""
+    # replicates' folds about 0 (sd 3): a fold gain of 2 x 1.5 = 3 is reached by some of them
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 1.5)}, heldout_null=-50.0,
+                          loo_null=0.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert 0.05 <= f.loo_p < 0.5 and f.oos_p == pytest.approx(1 / 25) and f.loo_validates and f.passes
+    assert v.verdict == "named" and v.effect == "gravity"
+    assert f"out-of-sample gain (with the held-out points) {f.loo_gain + f.heldout_gain:.1f} (null p 0.04 < 0.05, " \
+           "the folds' p < 0.5)" in v.reason
+    assert f.to_dict()["out_of_sample_null_p"] == pytest.approx(1 / 25)
+    # the total is reproduced from the recorded replicate gains
+    d = f.to_dict()
+    tot = np.array(d["null_gains"]["heldout"]) + np.array(d["null_gains"]["loo"])
+    assert S.heldout_pvalue(f.loo_gain + f.heldout_gain, tot) == d["out_of_sample_null_p"]
+    # folds below the replicates' median: the held-out lead (total p 0.04) does not carry them
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, -1.5)}, heldout_null=-50.0,
+                          loo_null=0.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.loo_p >= 0.5 and f.oos_p == pytest.approx(1 / 25) and not f.passes and v.verdict == "unexplained"
+    # the held-out test still has to pass on its own
+    v, _, _ = _route_with(monkeypatch, {"gravity": 60.0}, 1.0, {"gravity": (5.0, 1.5)}, heldout_null=20.0,
+                          loo_null=-60.0)
+    f = next(f for f in v.fits if f.id == "gravity")
+    assert f.loo_p == pytest.approx(1 / 25) and f.heldout_p == 1.0 and not f.passes

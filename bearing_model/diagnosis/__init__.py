@@ -62,7 +62,8 @@ a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bon
 the catalogue), its fitted value improves the held-out points more than it improves the
 null replicates' held-out points and its leave-one-point-out fits improve the left-out
 points more than the same folds improve the replicates' (each bootstrap p < 0.05: better than
-all 24 replicates). ``named``: the passing candidate of largest Delta chi^2 leads
+all 24 replicates; or, for the folds, the out-of-sample gain, folds + held-out points, is
+better than all 24 replicates' and the folds' better than their median). ``named``: the passing candidate of largest Delta chi^2 leads
 the next passing one by >= 6 (one parameter each: the cell route's Delta BIC rule); ``ambiguous``
 otherwise; ``unexplained`` when none passes but some candidate's
 p-value is below the threshold (a mismatch is located along its template, and the fit along

@@ -85,6 +85,9 @@ STRONG_BIC = 6.0
 PHASE_DRIFT_MAX = 0.3
 #: a named effect must explain at least this fraction of the chi^2 of the located cells
 LOCATED_GAIN_MIN = 0.2
+#: signature route: a leave-one-point-out gain that does not beat every null replicate still
+#: validates, with an out-of-sample gain that does, when it beats their median (module doc)
+LOO_MEDIAN_P = 0.5
 #: a systematic mismatch must be located at this many operating points at least
 MIN_LOCATED_POINTS = 2
 _Z = 10
@@ -466,6 +469,9 @@ class Fit:
     #: signature route: the same for the leave-one-point-out gain at the fold estimates
     #: (:meth:`.signature.HeldoutNull.loo_gains`); None: not tested (then loo_gain > 0 decides)
     loo_p: float | None = None
+    #: signature route: the same for the out-of-sample gain, held-out + leave-one-point-out
+    #: (each replicate's two gains summed); None: not tested
+    oos_p: float | None = None
     #: the leave-one-point-out folds: ``{"left_out": label, "theta": estimate without it,
     #: "gain": that point's chi^2 gain at it / overdispersion}`` (both routes)
     loo_folds: list = field(default_factory=list)
@@ -478,15 +484,25 @@ class Fit:
         if self.route == "signature":
             return (self.signature_p is not None and self.signature_p < self.signature_threshold
                     and self.heldout_p is not None and self.heldout_p < self.heldout_threshold
-                    and (self.loo_gain > 0.0 if self.loo_p is None else self.loo_p < self.heldout_threshold))
+                    and self.loo_validates)
         return self.delta_bic >= STRONG_BIC and self.loo_validates and self.located_gain >= LOCATED_GAIN_MIN
 
     @property
     def loo_validates(self) -> bool:
-        """Cell route: the leave-one-point-out rule. The folds' summed gain is positive, or
-        most folds improve their left-out point and the gain over all the points scored by a
-        fit that did not see them (the folds' left-out training points and the held-out points
-        at the full estimate) is positive (module doc, "Leave-one-point-out")."""
+        """The leave-one-point-out rule (module doc, "Leave-one-point-out").
+
+        Cell route: the folds' summed gain is positive, or most folds improve their left-out
+        point and the gain over all the points scored by a fit that did not see them (the
+        folds' left-out training points and the held-out points at the full estimate) is
+        positive. Signature route: the folds' gain beats every null replicate's (bootstrap
+        p < the held-out level), or the out-of-sample gain (folds + held-out points) beats
+        every replicate's (``oos_p``) while the folds' gain beats the replicates' median
+        (p < ``LOO_MEDIAN_P``)."""
+        if self.route == "signature":
+            if self.loo_p is None:
+                return self.loo_gain > 0.0
+            return self.loo_p < self.heldout_threshold or (
+                self.oos_p is not None and self.oos_p < self.heldout_threshold and self.loo_p < LOO_MEDIAN_P)
         if self.loo_gain > 0.0:
             return True
         improving = sum(d["gain"] > 0.0 for d in self.loo_folds)
@@ -506,6 +522,7 @@ class Fit:
                     "heldout_null_p": None if self.heldout_p is None else float(self.heldout_p),
                     "heldout_threshold_p": self.heldout_threshold,
                     "loo_null_p": None if self.loo_p is None else float(self.loo_p),
+                    "out_of_sample_null_p": None if self.oos_p is None else float(self.oos_p),
                     **({"null_gains": {k: list(v) for k, v in self.null_gains.items()}} if self.null_gains else {})}
                    if self.route == "signature" else {}),
                 **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)

@@ -218,7 +218,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   "signature depends on the model's form; theta is estimated, and validated, by the fit "
                   "with the nominal amplitude (GLS Delta).", ""]
         L += ["| id | GLS Delta | S | amplitude | null mean | null sd | p | held-out gain | its null p | LOO gain "
-              "| its null p | passes |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| its null p | out-of-sample null p | passes |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for f in res["candidates"]:
             if f.get("route") != "signature":
                 continue
@@ -230,6 +230,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                      f"{'-' if f.get('heldout_null_p') is None else format(f['heldout_null_p'], '.2g')} | "
                      f"{f['loo_chi2_gain']:.1f} | "
                      f"{'-' if f.get('loo_null_p') is None else format(f['loo_null_p'], '.2g')} | "
+                     f"{'-' if f.get('out_of_sample_null_p') is None else format(f['out_of_sample_null_p'], '.2g')} | "
                      f"{f['passes']} |")
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "

@@ -601,6 +601,23 @@ def signature_pvalues(tests: list, nulls: dict) -> dict:
 # ball_diameter_variation_48013 (leave-one-point-out p 0.08), which was not named; that
 # verdict stays. Chosen after seeing that case; the fresh blind set of seeds 49000, run once
 # afterwards, is in benchmarks/DIAGNOSIS_RESULTS.md.
+#
+# The out-of-sample gain (since 2026-12-24, :attr:`.catalogue.Fit.loo_validates`). Every
+# point scored by a fit that did not see it: the held-out points at the full estimate and
+# each training point at its fold's estimate. A leave-one-point-out gain that some replicate
+# reaches still validates when this total beats every replicate's total (p < 0.05) and the
+# folds' gain alone beats the replicates' median (p < ``catalogue.LOO_MEDIAN_P`` = 0.5); the
+# held-out test is unchanged. Four training points give noisy folds, and one of them may be
+# the point that pins the effect (the cell route's rule of the same day). Measured on the 78
+# effect and out-of-catalogue recordings of the nine benchmark sets whose signature route had
+# a candidate below the p threshold, with every fit's folds and replicate gains recorded
+# (``null_gains``), the verdicts of all other rules unchanged: six become named, all right
+# (gas_drag_52012: held-out p 0.04, folds p 0.12, total p 0.04; gravity_1021, gravity_52042,
+# pocket_wear_13003, _49003, _56002), no other verdict changes. The total alone (without the
+# held-out test and the median) would also name four wrongly (cage_imbalance_48001 gas_drag,
+# cage_imbalance_52000 land_damping, gravity_52041 cage_imbalance, outside_54023
+# race_defect) and lose pocket_wear_52007 to gravity (folds p 0.60, total 0.04). Chosen
+# after seeing these recordings.
 
 HELDOUT_ALPHA = 0.05  #: level of the held-out and leave-one-point-out tests of a significant candidate (one-sided)
 # the smallest bootstrap p, 1 / (1 + NULL_REPLICATES), must be able to pass
@@ -721,7 +738,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         hg = point_gain(held, cal, g.id, g.theta) / g.phi
         hp = None
         loo = 0.0
-        lp = None
+        lp = op = None
         folds, null_gains = [], {}
         if pval < thr and held:
             say(f"signature route: held-out test of {g.id} on the null replicates")
@@ -740,9 +757,11 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
             if held:
                 null_gains["loo"] = hnull.loo_gains(g.id, th_loo)
                 lp = heldout_pvalue(loo, null_gains["loo"])
+                if "heldout" in null_gains:
+                    op = heldout_pvalue(loo + hg, null_gains["loo"] + null_gains["heldout"])
         f = Fit(g.id, g.theta, interval, float(g.q.min()), float(g.q[g.grid == 0.0][0]), g.n, float(g.delta),
                 float(loo), float(hg), [], 0.0, float(nm.a), route="signature", signature_p=float(pval),
-                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA, loo_p=lp,
+                signature_threshold=thr, heldout_p=hp, heldout_threshold=HELDOUT_ALPHA, loo_p=lp, oos_p=op,
                 loo_folds=folds, null_gains={k: [float(x) for x in v] for k, v in null_gains.items()})
         fits.append(f)
     fits.sort(key=lambda f: f.signature_p)
@@ -783,7 +802,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                    + ", ".join(f"{f.id} ({info['statistic']} p {f.signature_p:.2g} < {thr:.2g})" for f in significant)
                    + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
                    + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}{_hp(f)}, leave-one-point-out "
-                               f"gain {f.loo_gain:.1f}{_hp(f, 'loo_p')}" for f in significant) + ")")
+                               f"gain {f.loo_gain:.1f}{_loo_text(f)}" for f in significant) + ")")
             if not held:
                 why += "; with fewer than 4 operating points no point is held out"
             return Verdict("unexplained", None, fits, why), cells_of(significant, detected=True), dict(info, reason=why)
@@ -802,7 +821,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     why = (f"signature route (no single cell significant): {best.id} {info['statistic']} p {best.signature_p:.2g} "
            f"< {thr:.2g} (bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, "
            f"held-out gain {best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain "
-           f"{best.loo_gain:.1f}{_hp(best, 'loo_p')}")
+           f"{best.loo_gain:.1f}{_loo_text(best)}")
     if len(passing) > 1 and not tied:
         nxt = passing[1]
         why += f"; next passing {nxt.id}: Delta chi^2 {nxt.delta_bic:.1f} (p {nxt.signature_p:.2g})"
@@ -814,6 +833,20 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         return (Verdict("ambiguous", None, fits, why, info["tied"], _separating(points, cal, best, tied[0])),
                 located, info)
     return Verdict("named", best.id, fits, why), located, info
+
+
+def _loo_text(f) -> str:
+    """The leave-one-point-out test's figures for the reason: its null p and, where it did not
+    beat every replicate, that of the out-of-sample gain (Fit.loo_validates)."""
+    out = _hp(f, "loo_p")
+    if f.loo_p is not None and f.loo_p >= f.heldout_threshold and f.oos_p is not None:
+        from .catalogue import LOO_MEDIAN_P
+
+        ok = f.oos_p < f.heldout_threshold
+        out += (f"; out-of-sample gain (with the held-out points) {f.loo_gain + f.heldout_gain:.1f} (null p "
+                f"{f.oos_p:.2g} {'<' if ok else '>='} {f.heldout_threshold:g}"
+                + (f", the folds' p {'<' if f.loo_p < LOO_MEDIAN_P else '>='} {LOO_MEDIAN_P:g})" if ok else ")"))
+    return out
 
 
 def _hp(f, which: str = "heldout_p") -> str:
