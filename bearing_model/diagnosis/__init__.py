@@ -43,33 +43,33 @@ module              responsibility
 Verdict rules (:func:`.catalogue.select`): a candidate *passes* when Delta BIC >= 6 over the
 calibrated nominal model (chi^2 differences divided by the overdispersion), its leave-one-
 operating-point-out chi^2 gain is positive (or most folds improve their left-out point and,
-with the held-out points' gain, the out-of-sample gain is positive) and it explains >= 20 % of
-the located cells' chi^2. ``named``: one passing candidate leads the others by Delta BIC >= 6; ``ambiguous``:
-several passing candidates within 6 (the report names the measurement that separates the
-leading two); ``none``: no cell survives the false-discovery control (candidates are then
-not fitted), or the discoveries sit at a single operating point only (not systematic);
-``unexplained``: cells are located but no candidate passes (the reason gives the best
-candidate's figures and the rule it misses); a sparse-regression correction of the located
-cells is then fitted and reported as a fitted term. A ``named`` verdict of
+with the held-out points' gain, the out-of-sample gain is positive) and it explains >= 20 %
+of the located cells' chi^2. ``named``: one passing candidate leads the others by Delta BIC
+>= 6; ``ambiguous``: several passing candidates within 6 (the report names the measurement
+that separates the leading two); ``none``: no cell survives the false-discovery control
+(candidates are then not fitted), or the discoveries sit at a single operating point only
+(not systematic); ``unexplained``: cells are located but no candidate passes (the reason
+gives the best candidate's figures and the rule it misses); a sparse-regression correction
+of the located cells is then fitted and reported as a fitted term. A ``named`` verdict of
 either route whose fitted effect leaves as many cells located as the nominal model did, or
 more (at least one), or as much evidence in them (the sum of -log10 p) or more, is turned
 ``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch as it removes.
 The check is of the effect's fit, not of the report's 'after' prediction (the fitted change
 shrunk to what the form members agree on).
 
-Signature route (:func:`.signature.signature_route`), when the rules above give ``none``:
-a candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
-the catalogue), its fitted value improves the held-out points more than it improves the
-null replicates' held-out points and its leave-one-point-out fits improve the left-out
-points more than the same folds improve the replicates' (each bootstrap p < 0.05: better than
-all 24 replicates; or, for the folds, the out-of-sample gain, folds + held-out points, is
-better than all 24 replicates' and the folds' better than their median). ``named``: the passing candidate of largest Delta chi^2 leads
-the next passing one by >= 6 (one parameter each: the cell route's Delta BIC rule); ``ambiguous``
-otherwise; ``unexplained`` when none passes but some candidate's
-p-value is below the threshold (a mismatch is located along its template, and the fit along
-it does not carry to the points it was not fitted on); ``none`` otherwise. The located
-cells are then the ones that carry the largest shares of the candidates' statistics (marked
-``via``).
+Signature route (:func:`.signature.signature_route`), when the rules above give ``none``: a
+candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over
+the catalogue), its fitted value improves the held-out points more than it improves the null
+replicates' held-out points and its leave-one-point-out fits improve the left-out points
+more than the same folds improve the replicates' (each bootstrap p < 0.05: better than all
+24 replicates; or, for the folds, the out-of-sample gain, folds + held-out points, is better
+than all 24 replicates' and the folds' better than their median). ``named``: the passing
+candidate of largest Delta chi^2 leads the next passing one by >= 6 (one parameter each: the
+cell route's Delta BIC rule); ``ambiguous`` otherwise; ``unexplained`` when none passes but
+some candidate's p-value is below the threshold (a mismatch is located along its template,
+and the fit along it does not carry to the points it was not fitted on); ``none`` otherwise.
+The located cells are then the ones that carry the largest shares of the candidates'
+statistics (marked ``via``).
 
 Quick use::
 

@@ -52,17 +52,19 @@ must be positive, or most folds must improve their left-out point and the total 
 points scored by a fit that did not see them (the left-out training points at their fold
 estimates, the held-out points at the full estimate) must be positive. The sum alone is led
 by one fold when an effect saturates and one point pins it: in land_damping_56008 of the
-benchmark (truth 3 N s/m, estimate 4.5) the fold without 20000 r/min / 1000 N estimates
-12.2 from the three other points, where the damping's response has levelled off, and that
-point loses 122; the other folds gain 35, 31 and 57 and the held-out points 212 (sum -0.6,
-"unexplained"). The same fold fails in land_damping_13008, _48008 and _50008 (-161 to
--191). Measured on the stored fits of the nine benchmark sets of this machine (450
-recordings, 240 of them controls): the rule changes the pass of 7 candidates, all in
-these four recordings (land_damping in each, thermal_contraction in two), and no other
-verdict. Rerun, the four are named land_damping at 4.1, 4.15, 4.25 and 3.85 N s/m (truth 3:
-+28 to +42 %; every interval covers 3), the explanation check keeps each. Chosen after seeing those cases; a majority of folds alone would also pass
-traction_change in four misalignment recordings (folds +10, +16, +18, -218 with held-out
-+11), which the total refuses.
+benchmark (truth 3 N s/m, estimate 4.5) the fold without 20000 r/min / 1000 N estimates 12.2
+from the three other points, where the damping's response has levelled off, and that point
+loses 122; the other folds gain 35, 31 and 57 and the held-out points 212 (sum -0.6,
+"unexplained"). The same fold fails in land_damping_13008, _48008 and _50008 (-161 to -191).
+Measured on the stored fits of the nine benchmark sets of this machine (450 recordings, 240
+of them controls): the rule changes the pass of 7 candidates, all in these four recordings
+(land_damping in each, thermal_contraction in two), and no other verdict. Rerun, the four
+are named land_damping at 4.1, 4.15, 4.25 and 3.85 N s/m (truth 3: +28 to +42 %; every
+interval covers 3), the explanation check keeps each. Chosen after seeing those cases; a
+majority of folds alone would also pass traction_change in four misalignment recordings
+(folds +10, +16, +18, -218 with held-out +11), which the total refuses. Two fresh sets run
+once afterwards (seeds 58000 and 60000, benchmarks/DIAGNOSIS_RESULTS.md): nothing named
+wrongly, top-1 33 of 40.
 """
 from __future__ import annotations
 

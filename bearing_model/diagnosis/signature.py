@@ -617,7 +617,9 @@ def signature_pvalues(tests: list, nulls: dict) -> dict:
 # held-out test and the median) would also name four wrongly (cage_imbalance_48001 gas_drag,
 # cage_imbalance_52000 land_damping, gravity_52041 cage_imbalance, outside_54023
 # race_defect) and lose pocket_wear_52007 to gravity (folds p 0.60, total 0.04). Chosen
-# after seeing these recordings.
+# after seeing these recordings; of the two fresh sets run once afterwards (seeds 58000 and
+# 60000), the rule passed misalignment in misalignment_58016 (named, right) and three
+# candidates that a right name led by Delta (gravity_60021, pocket_wear_60003).
 
 HELDOUT_ALPHA = 0.05  #: level of the held-out and leave-one-point-out tests of a significant candidate (one-sided)
 # the smallest bootstrap p, 1 / (1 + NULL_REPLICATES), must be able to pass
