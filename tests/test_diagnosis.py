@@ -514,6 +514,7 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     for k in ("verdict", "effect", "candidates", "parameter", "located"):
         assert k in saved
     assert (tmp_path / "out" / "report.md").exists() and (tmp_path / "out" / "located_heatmap.png").exists()
+    assert (tmp_path / "out" / "located_cells.png").exists()
     assert saved["explains_check"]["kept"] and saved["explains_check"]["effect"] == "race_defect"
     ck = saved["explains_check"]
     assert (f"with the effect at its fitted value {ck['located_after']} of the {ck['located_before']} located cells "
@@ -992,6 +993,34 @@ def test_nrmse_counts_the_dc_cells_the_model_predicts_but_not_the_probes_calibra
     assert t["located"]["gain"] == pytest.approx(1.0)
     # cage_y: its order cell only (1e-6 off out of 2e-6), the DC change is not seen
     assert t["cage_y"]["before"] == pytest.approx(0.5) and t["cage_y"]["after"] == pytest.approx(0.5)
+
+
+def test_the_located_cells_figure_shows_each_cells_residual_in_noise_levels(tmp_path):
+    """locate.located_residuals: a located DC cell (torque, 2 noise levels off with the nominal
+    model) and an order cell; the fitted term mends the DC cell (0 after) and leaves the order
+    cell alone; hand-computed from the cells' noise (sigma_meas 1e-3 for the DC value, the
+    debiased magnitude for the order cell). A located cell of no point is skipped; the figure
+    is written, and nothing without a located cell in the points."""
+    from bearing_model.diagnosis.compare import Calibration, PointData
+    from bearing_model.diagnosis.locate import located_residuals, plot_located_cells
+    from bearing_model.parameters import OperatingPoint
+
+    cells = [("friction_torque", "stationary", "DC"), ("cage_y", "cage", 2)]
+    p = PointData(run=None, spec=BearingSpec(), op=OperatingPoint.from_rpm(10000, 1000, 800), label="pt",
+                  window=0.08, cells=cells, is_order=np.array([False, True]),
+                  meas=np.array([0.012, 5e-6], complex), sig_meas=np.array([1e-3, 1e-6]),
+                  nom=np.array([0.010, 3e-6], complex), J_traction=np.zeros(2, complex), sig_form=np.zeros(2),
+                  role="train")
+    loc = [{"channel": c[0], "frame": c[1], "order": c[2], "operating_point": "pt"} for c in cells]
+    loc.append({"channel": "cage_y", "frame": "cage", "order": 2, "operating_point": "elsewhere"})
+    rows = located_residuals([p], Calibration(), loc, {"pt": np.array([0.002, 0.0], complex)})
+    assert [r[0] for r in rows] == ["friction_torque|stationary|DC @ pt (train)", "cage_y|cage|2x @ pt (train)"]
+    assert rows[0][1] == pytest.approx(2.0) and rows[0][2] == pytest.approx(0.0, abs=1e-9)
+    z_order = (math.sqrt(25e-12 - 1e-12) - 3e-6) / math.sqrt(0.5e-12)
+    assert rows[1][1] == pytest.approx(z_order) and rows[1][2] == pytest.approx(z_order)
+    assert located_residuals([p], Calibration(), loc)[0][2] is None
+    assert plot_located_cells([p], Calibration(), loc, tmp_path / "a.png") and (tmp_path / "a.png").stat().st_size > 0
+    assert not plot_located_cells([p], Calibration(), loc[2:], tmp_path / "b.png") and not (tmp_path / "b.png").exists()
 
 
 def test_nrmse_located_row_is_the_rms_of_the_channels_nrmse_and_independent_of_units():

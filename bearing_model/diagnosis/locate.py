@@ -13,8 +13,10 @@ p-values (two-sided, per cell):
   dominates, tending to the normal when the model-form allowance does.
 
 Benjamini & Hochberg (JRSS-B 57:289, 1995) at level ``q`` over all scored cells of all
-points gives the located cells. Figures: a heat map of -log10 p by cell and point, and
-before/after spectra (:func:`plot_spectra`).
+points gives the located cells. Figures: a heat map of -log10 p by cell and point,
+before/after spectra (:func:`plot_spectra`) and the located cells' residuals in noise levels
+before and after (:func:`plot_located_cells`: DC and band cells, the signatures of gas drag,
+traction or gravity, are not in an order spectrum).
 """
 from __future__ import annotations
 
@@ -24,10 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .compare import Calibration, PointData, measured, predict, scored_mask
+from .compare import Calibration, PointData, cell_z, measured, predict, scored_mask
 
 __all__ = ["Located", "cell_pvalues", "benjamini_hochberg", "locate", "plot_heatmap", "plot_spectra",
-           "cell_name", "cell_of"]
+           "plot_located_cells", "cell_name", "cell_of"]
 
 FDR_Q = 0.01  #: BH level
 
@@ -214,3 +216,60 @@ def plot_spectra(points: list[PointData], cal: Calibration, path, channel: str, 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+#: largest number of located cells drawn by :func:`plot_located_cells`
+LOCATED_PLOT_CELLS = 16
+
+
+def located_residuals(points: list[PointData], cal: Calibration, located: list, extra: dict | None = None) -> list:
+    """``[(name, z_before, z_after)]`` of the located cells (``verdict.json``'s ``located``
+    entries, at most ``LOCATED_PLOT_CELLS``): the signed residual of each, measured minus
+    predicted, in units of its total noise level (:func:`.compare.cell_z`: measurement noise
+    and the model-form allowance) with the nominal model and with ``extra`` (``z_after``
+    None without it). A cell of no point of ``points`` is skipped."""
+    by_label = {p.label: p for p in points}
+    out = []
+    for d in located[:LOCATED_PLOT_CELLS]:
+        p = by_label.get(d["operating_point"])
+        c = (d["channel"], d["frame"], d["order"])
+        if p is None or c not in p.cells:
+            continue
+        i = p.cells.index(c)
+        zb = float(cell_z(p, predict(p, cal))[i])
+        za = (float(cell_z(p, predict(p, cal, extra[p.label]))[i])
+              if extra is not None and p.label in extra else None)
+        out.append((f"{cell_name(c)} @ {p.label} ({p.role})", zb, za))
+    return out
+
+
+def plot_located_cells(points: list[PointData], cal: Calibration, located: list, path,
+                       extra: dict | None = None) -> bool:
+    """Horizontal bars of :func:`located_residuals`, before (nominal) and after (``extra``);
+    returns False (and writes nothing) when no located cell is found in ``points``."""
+    rows = located_residuals(points, cal, located, extra)
+    if not rows:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    y = np.arange(len(rows))[::-1]
+    fig, ax = plt.subplots(figsize=(7, 0.32 * len(rows) + 1.2))
+    ax.barh(y + 0.2, [r[1] for r in rows], height=0.38, color="tab:red", label="nominal (before)")
+    if any(r[2] is not None for r in rows):
+        ax.barh(y - 0.2, [0.0 if r[2] is None else r[2] for r in rows], height=0.38, color="tab:blue",
+                label="fitted (after)")
+    ax.axvline(0.0, color="k", lw=0.6)
+    for v in (-3.0, 3.0):
+        ax.axvline(v, color="0.6", lw=0.6, ls=":")
+    ax.set_yticks(y)
+    ax.set_yticklabels([r[0] for r in rows], fontsize=6)
+    ax.set_xlabel("residual, measured - predicted [noise levels incl. model-form allowance]", fontsize=7)
+    ax.legend(fontsize=6, loc="best")
+    ax.set_title("located cells before and after the fit (dotted: +/- 3)", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return True

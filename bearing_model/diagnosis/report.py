@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalogue import effect
+from .catalogue import LOO_MEDIAN_P, effect
 from .features import ORBIT_ORDERS, synchronous_orbit
-from .locate import plot_heatmap, plot_spectra
+from .locate import plot_heatmap, plot_located_cells, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
 from .signature import HELDOUT_ALPHA
 
@@ -129,6 +129,9 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
     ch, fr = (top["channel"], top["frame"]) if top and top["frame"] in ("cage", "shaft") else ("cage_orbit", "cage")
     plot_spectra(points, cal, out / "spectra.png", ch, fr, extra)
     figs.append(("spectra.png", f"{ch}: {fr}-frame order amplitudes, measured vs nominal (before) and fitted (after)."))
+    if plot_located_cells(points, cal, res["located"], out / "located_cells.png", extra):
+        figs.append(("located_cells.png", "The located cells (DC and band cells included): residual in noise levels "
+                     "with the nominal model (before) and with the fitted term (after)."))
     try:
         figs += _overlays(out, res, points, cache_dir)
     except Exception as e:  # a figure must not lose the verdict
@@ -209,7 +212,9 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
               "The held-out gain of a candidate below the threshold is compared with the same gain on the "
               f"null replicates' held-out points (its bootstrap p must be below {HELDOUT_ALPHA:g}), and its "
               "leave-one-point-out (LOO) gain with the replicates' at the same fold estimates (the same "
-              "level): a fit changes the chi^2 of points it was not fitted on even without an effect.", ""]
+              "level; or else the out-of-sample gain, held-out + LOO, every point scored by a fit that did not "
+              f"see it, must beat the replicates' at that level and the LOO gain their median, p < {LOO_MEDIAN_P:g}): "
+              "a fit changes the chi^2 of points it was not fitted on even without an effect.", ""]
         shape = sr.get("shape") or {}
         if sr.get("statistic") == "shape":
             L += ["A candidate is detected by its shape statistic S: the squared projection of the residuals "
