@@ -160,6 +160,34 @@ def test_interval_ends_where_no_form_members_bearing_is_valid_cold():
     assert "guide+10%" in notes[0] and "cage.guide_clearance" in notes[0]
     h = catalogue.Fit("gas_drag", 10.0, (2.0, 40.0), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
     assert clip_to_admissible(h, pts) == (h, [])
+    # an estimate past every member's edge (an extrapolation of the ladder, seen on
+    # thermal_contraction_62005 of the benchmark) is said to be so; its ends stay
+    beyond = 1.01 * theta_star(wide)
+    k = catalogue.Fit("thermal_contraction", beyond, (2e-5, 1.5e-4), 0.0, 0.0, 1, 10.0, 1.0, 1.0)
+    g, notes = clip_to_admissible(k, pts)
+    assert g.interval == (2e-5, 1.5e-4) and len(notes) == 1
+    assert f"the estimate {beyond:.4g} 1/K of thermal_contraction lies where no form member's bearing" in notes[0]
+
+
+def test_a_form_member_refused_at_the_operating_temperature_is_left_out():
+    """formerror._member_specs: with the effect at a value whose cage contraction closes the
+    guide clearance of the nominal bearing but not of the guide +10 % member, the nominal's
+    member is left out (its runs would raise; thermal_contraction_62005 of the benchmark
+    failed in the study runner) and the wider one is kept."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis.formerror import _member_specs
+    from bearing_model.diagnosis.formerror import admissible_edge
+
+    s = BearingSpec()
+    edge = admissible_edge("thermal_contraction", [s], 6e-5, 1.5e-4)
+    p = SimpleNamespace(spec=s)
+    theta = 1.02 * edge
+    assert _member_specs(p, "thermal_contraction", theta, {}) is None
+    base, spec1 = _member_specs(p, "thermal_contraction", theta, {"cage.guide_clearance": ("x", 1.10)})
+    assert base.cage.guide_clearance == pytest.approx(1.1 * s.cage.guide_clearance)
+    assert spec1.materials.cage.expansion_coefficient == pytest.approx(s.materials.cage.expansion_coefficient + theta)
+    assert _member_specs(p, "thermal_contraction", 0.98 * edge, {}) is not None
 
 
 POCKET0 = BearingSpec().cage.pocket_clearance

@@ -87,15 +87,31 @@ MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate'
 FORM_MEMBERS = tuple((n, c) for n, c in ENSEMBLE if not n.startswith("traction"))
 
 
+def _member_specs(p: PointData, eid: str, theta: float, changes: dict):
+    """``(base, with the effect)``: one form member's bearings at point ``p``, or None when the
+    engine would refuse either at its operating temperature (a cage-guide clearance that a
+    large ``thermal_contraction`` closes, thermal_contraction_62005 of the benchmark)."""
+    try:
+        base = resolve(p.spec, changes) if changes else p.spec
+        spec1 = effect(eid).spec_at(p.spec, theta)
+        spec1 = resolve(spec1, changes) if changes else spec1
+    except ValueError:  # refused at assembly temperature
+        return None
+    if refusal_when_cold(base) is not None or refusal_when_cold(spec1) is not None:
+        return None
+    return base, spec1
+
+
 def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
     out = []
     for p in points:
         z = p.spec.geometry.n_balls
-        base = resolve(p.spec, changes) if changes else p.spec
+        specs = _member_specs(p, eid, theta, changes)
+        if specs is None:
+            return None
+        base, spec1 = specs
         ch0 = simulate_channels(base, p.op, p.window, STARTUP, cache_dir=cache_dir)
-        spec1 = effect(eid).spec_at(p.spec, theta)
-        ch1 = simulate_channels(resolve(spec1, changes) if changes else spec1, p.op, p.window, STARTUP,
-                                cache_dir=cache_dir)
+        ch1 = simulate_channels(spec1, p.op, p.window, STARTUP, cache_dir=cache_dir)
         if ch0["_status"] != "ok" or ch1["_status"] != "ok":
             return None
         nom = _vector(_sim_features(ch0, z, cutoff_hz, run_noise(p)), p.cells)
@@ -109,14 +125,17 @@ def form_member_points(points: list[PointData], eid: str, theta: float, cutoff_h
     """Member name ("nominal" and every ``FORM_MEMBERS`` name) -> the points rebuilt on that
     member's form: its nominal cells and a one-rung template of ``eid`` at ``theta`` (one
     engine run per point at theta; the member's own nominal run is already cached). A member
-    whose runs stop is left out."""
+    whose runs stop, or whose bearing the engine refuses at the operating temperature with
+    the effect at theta, is left out."""
     if workers and workers > 1:
         from .simcache import prefetch
 
         jobs = []
         for p in points:
-            spec1 = effect(eid).spec_at(p.spec, theta)
-            jobs += [(spec1, p.op, p.window)] + [(resolve(spec1, c), p.op, p.window) for _, c in FORM_MEMBERS]
+            for _, c in (("nominal", {}),) + FORM_MEMBERS:
+                specs = _member_specs(p, eid, theta, c)
+                if specs is not None:
+                    jobs.append((specs[1], p.op, p.window))
         prefetch(jobs, cache_dir, workers)
     out = {}
     for name, changes in (("nominal", {}),) + FORM_MEMBERS:
@@ -233,10 +252,19 @@ def clip_to_admissible(fit: Fit, points: list[PointData]) -> tuple[Fit, list]:
     of some form member (the nominal or a ``FORM_MEMBERS`` tolerance) is still valid at
     every point's operating temperature. A recording of a running bearing excludes values
     at which none of them could run: a cage-guide clearance closed at -175 C would be a
-    seized cage. Returns the fit and the messages for the ends it moved."""
+    seized cage. Returns the fit and the messages for the ends it moved, and one when the
+    estimate itself lies where no form's bearing is valid (its ends are then left as they are)."""
     forms = (("nominal", {}),) + FORM_MEMBERS
     specs = [[resolve(p.spec, c) if c else p.spec for p in points] for _, c in forms]
     msgs = []
+    if all(not _runs(fit.id, sp, fit.theta) for sp in specs):
+        # the ladder's rungs beyond this value were skipped, so the estimate is extrapolated,
+        # and the intervals cannot be clipped from a valid value (thermal_contraction_62005)
+        msgs.append(f"the estimate {fit.theta:.4g} {effect(fit.id).unit} of {fit.id} lies where no form "
+                    f"member's bearing is valid at the operating temperature (the nominal's: "
+                    f"{_refusal(fit.id, specs[0], fit.theta)}): it is extrapolated beyond the template "
+                    "ladder's last valid rung, and the recorded bearing's tolerances must differ from the "
+                    "nominal ones there")
     new = []
     for end in fit.interval:
         edges = [admissible_edge(fit.id, sp, fit.theta, end) for sp in specs]

@@ -271,7 +271,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         say(f"  form allowance of {named.id}: "
             + ("relative shifts " + ", ".join(f"{k} {100 * x:+.1f} %" for k, x in shifts.items())
                + f"; 90 % interval [{wide.interval[0]:.3g}, {wide.interval[1]:.3g}]" if shifts else
-               "none (the refit on the nominal form's own template is 0, or its runs stopped)"))
+               "none (the refit on the nominal form's own template is 0, or its runs stopped or were refused at "
+               "the operating temperature)"))
     after = locate(points, cal, extra=extra) if extra is not None else None
     v, checked = check_explains(v, loc, after if fit_extra is extra else locate(points, cal, extra=fit_extra))
     if checked is not None and not checked["kept"]:
