@@ -48,6 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None,
                     help="run the cases as a study on a local pool of this many processes (resumable)")
     ap.add_argument("--scheduler", default=None, help="run the cases as a study on this Dask scheduler (tcp://...)")
+    ap.add_argument("--retry-failed", action="store_true",
+                    help="with --workers or --scheduler: on resume, run the cases that failed before again")
     a = ap.parse_args(argv)
     if a.rescore:
         rows = [json.loads(ln) for ln in (Path(a.out) / "rows.jsonl").read_text().splitlines() if ln.strip()]
@@ -76,7 +78,8 @@ def main(argv=None) -> int:
     if a.workers is None and a.scheduler is None:
         (out / "rows.jsonl").write_text("")
     t0 = time.time()
-    rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report, workers=a.workers, scheduler=a.scheduler)
+    rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report, workers=a.workers, scheduler=a.scheduler,
+                         retry_failed=a.retry_failed)
     table = format_table(rows)
     print()
     print(table)

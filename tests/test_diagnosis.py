@@ -701,6 +701,16 @@ def test_benchmark_runs_on_the_study_runner(tmp_path, cache):
     assert len((tmp_path / "w" / "rows.jsonl").read_text().splitlines()) == 2
     serial = run_benchmark(cases[:1], tmp_path / "s", cache_dir=cache, progress=None)
     assert serial[0]["verdict"] == rows[0]["verdict"] and serial[0]["located"] == rows[0]["located"]
+    # a case that failed (a file where its recording folder goes) stays failed on resume and
+    # runs again with retry_failed once the cause is gone
+    again = [CaseSpec("again", 2, None, 0.0, OPS4)]
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "again").write_text("in the way")
+    assert "skipped" in run_benchmark(again, tmp_path / "r", cache_dir=cache, progress=None, workers=1)[0]
+    (tmp_path / "r" / "again").unlink()
+    assert "skipped" in run_benchmark(again, tmp_path / "r", cache_dir=cache, progress=None, workers=1)[0]
+    retried = run_benchmark(again, tmp_path / "r", cache_dir=cache, progress=None, workers=1, retry_failed=True)
+    assert retried[0]["verdict"] == rows[0]["verdict"] and retried[0]["located"] == rows[0]["located"]
 
 
 def test_template_ladder_is_piecewise_linear_in_theta():

@@ -535,14 +535,15 @@ def study_point(params) -> tuple[dict, None]:
 
 
 def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report: bool = False,
-                  workers: int | None = None, scheduler=None) -> list:
+                  workers: int | None = None, scheduler=None, retry_failed: bool = False) -> list:
     """Generate, diagnose and score every case; returns one row per case (also in rows.jsonl).
 
     Serial in this process by default. With ``workers`` (a local process pool) or a Dask
     ``scheduler`` the cases run as the points of a study (:func:`bearing_model.studies.run_study`,
     folder ``<work>/study``): a crashed or failed case is recorded and the others finish, and
-    an interrupted benchmark resumes where it stopped. Workers share ``cache_dir`` and
-    ``work_dir`` (a shared file system for Dask)."""
+    an interrupted benchmark resumes where it stopped; ``retry_failed`` runs the cases that
+    failed before again too (after a fix, say). Workers share ``cache_dir`` and ``work_dir``
+    (a shared file system for Dask)."""
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     if workers is None and scheduler is None:
@@ -565,7 +566,8 @@ def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report:
                                    "case.theta": [float(c.theta) for c in cases],
                                    "case.ops": [json.dumps([list(o) for o in c.ops]) for c in cases]}),),
                outputs=STUDY_OUTPUTS)
-    res = run_study(st, work / "study", scheduler=scheduler, workers=workers, progress=bool(progress))
+    res = run_study(st, work / "study", scheduler=scheduler, workers=workers, progress=bool(progress),
+                    retry_failed=retry_failed)
     by_name, name_of = {}, {}
     for pid, e in res.manifest["points"].items():
         name_of[pid] = e["params"]["case.name"]
