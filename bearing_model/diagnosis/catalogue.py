@@ -507,8 +507,12 @@ class Fit:
                 self.oos_p is not None and self.oos_p < self.heldout_threshold and self.loo_p < LOO_MEDIAN_P)
         if self.loo_gain > 0.0:
             return True
-        improving = sum(d["gain"] > 0.0 for d in self.loo_folds)
-        return 2 * improving > len(self.loo_folds) and self.loo_gain + self.heldout_gain > 0.0
+        return 2 * self.folds_improving > len(self.loo_folds) and self.loo_gain + self.heldout_gain > 0.0
+
+    @property
+    def folds_improving(self) -> int:
+        """The leave-one-point-out folds whose left-out point gains."""
+        return sum(d["gain"] > 0.0 for d in self.loo_folds)
 
     def to_dict(self) -> dict:
         e = effect(self.id)
@@ -733,8 +737,7 @@ def _loo_note(f: Fit) -> str:
     """' > 0', or how a passing fit whose folds' sum is not positive validates."""
     if f.loo_gain > 0.0:
         return " > 0"
-    up = sum(d["gain"] > 0.0 for d in f.loo_folds)
-    return (f" (<= 0, but {up} of {len(f.loo_folds)} folds improve their left-out point and with the "
+    return (f" (<= 0, but {f.folds_improving} of {len(f.loo_folds)} folds improve their left-out point and with the "
             f"held-out gain {f.heldout_gain:.1f} the out-of-sample gain is {f.loo_gain + f.heldout_gain:.1f} > 0)")
 
 

@@ -229,6 +229,15 @@ def located_residuals(points: list[PointData], cal: Calibration, located: list, 
     and the model-form allowance) with the nominal model and with ``extra`` (``z_after``
     None without it). A cell of no point of ``points`` is skipped."""
     by_label = {p.label: p for p in points}
+    z = {}  # label -> the point's residuals in noise levels, (before, after or None), once per point
+
+    def residuals(p):
+        if p.label not in z:
+            after = extra.get(p.label) if extra is not None else None
+            z[p.label] = (cell_z(p, predict(p, cal)),
+                          None if after is None else cell_z(p, predict(p, cal, after)))
+        return z[p.label]
+
     out = []
     for d in located[:LOCATED_PLOT_CELLS]:
         p = by_label.get(d["operating_point"])
@@ -236,10 +245,8 @@ def located_residuals(points: list[PointData], cal: Calibration, located: list, 
         if p is None or c not in p.cells:
             continue
         i = p.cells.index(c)
-        zb = float(cell_z(p, predict(p, cal))[i])
-        za = (float(cell_z(p, predict(p, cal, extra[p.label]))[i])
-              if extra is not None and p.label in extra else None)
-        out.append((f"{cell_name(c)} @ {p.label} ({p.role})", zb, za))
+        zb, za = residuals(p)
+        out.append((f"{cell_name(c)} @ {p.label} ({p.role})", float(zb[i]), None if za is None else float(za[i])))
     return out
 
 
