@@ -343,3 +343,28 @@ def test_named_parameter_is_estimated_on_the_signature_cells(monkeypatch):
         p.templates["thermal_contraction"] = p.templates["gas_drag"]
     th = dataclasses.replace(every, id="thermal_contraction")
     assert catalogue.refit_on_signature(points, cal, th) is th
+
+
+def test_a_form_members_bearing_carries_the_effect_as_the_nominal_does():
+    """formerror._member_specs: the effect acts on the member's bearing. Pocket wear adds
+    theta to the pocket gap of the pocket +10 % member's bearing (1.1 c + theta, not
+    (c + theta) x 1.1), so the member's template is the same wear as the nominal's; the
+    specs are those whose validity clip_to_admissible checks (_refusal: member first, then
+    the effect). Effects on parameters no member scales are unchanged by the order."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis.formerror import FORM_MEMBERS, _member_specs
+
+    s = BearingSpec()
+    p = SimpleNamespace(spec=s)
+    members = dict(FORM_MEMBERS)
+    theta = 80e-6
+    base, worn = _member_specs(p, "pocket_wear", theta, members["pocket+10%"])
+    assert base.cage.pocket_clearance == pytest.approx(1.1 * s.cage.pocket_clearance, rel=1e-12)
+    assert worn.cage.pocket_clearance - base.cage.pocket_clearance == pytest.approx(theta, rel=1e-9)
+    # the nominal member: the catalogue's own spec
+    b0, w0 = _member_specs(p, "pocket_wear", theta, {})
+    assert b0 == s and w0 == catalogue.effect("pocket_wear").spec_at(s, theta)
+    # an effect on another parameter commutes with the member's change
+    b, m = _member_specs(p, "misalignment", 4e-4, members["pocket+10%"])
+    assert m == compare.resolve(catalogue.effect("misalignment").spec_at(s, 4e-4), members["pocket+10%"])

@@ -90,11 +90,17 @@ FORM_MEMBERS = tuple((n, c) for n, c in ENSEMBLE if not n.startswith("traction")
 def _member_specs(p: PointData, eid: str, theta: float, changes: dict):
     """``(base, with the effect)``: one form member's bearings at point ``p``, or None when the
     engine would refuse either at its operating temperature (a cage-guide clearance that a
-    large ``thermal_contraction`` closes, thermal_contraction_62005 of the benchmark)."""
+    large ``thermal_contraction`` closes, thermal_contraction_62005 of the benchmark).
+
+    The effect acts on the member's bearing (the member first, then the effect, as
+    :func:`_refusal` checks it): a worn pocket of the pocket +10 % member is its as-made gap
+    plus theta, 1.1 c + theta. Until 2026-12-24 the member's change was applied after the
+    effect, (c + theta) x 1.1, so that member's run carried 1.1 theta of wear and its refit
+    came out about 10 % lower for that reason alone (pocket_wear is the one catalogue effect
+    that moves a parameter a member scales)."""
     try:
         base = resolve(p.spec, changes) if changes else p.spec
-        spec1 = effect(eid).spec_at(p.spec, theta)
-        spec1 = resolve(spec1, changes) if changes else spec1
+        spec1 = effect(eid).spec_at(base, theta)
     except ValueError:  # refused at assembly temperature
         return None
     if refusal_when_cold(base) is not None or refusal_when_cold(spec1) is not None:
