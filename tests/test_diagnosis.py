@@ -941,6 +941,38 @@ def test_matched_filter_z_is_bounded_by_the_oracle_and_reaches_it_along_the_true
     assert matched_filter_z(s, np.zeros(50), var) == 0.0
 
 
+def test_marginal_oracle_reduces_to_the_diagonal_one_and_absorbs_a_signature_along_a_nuisance():
+    """_marginal_oracle (C4 with the truth's nuisances marginalised): without nuisances it is
+    the diagonal oracle, sqrt(sum (s^2 - s0^2) / var) and its excess over chaos; a signature
+    lying along a nuisance of standard deviation u (a column u e) keeps the Mahalanobis norm
+    of the closed form |s|^2 / (1 + |u e|^2) (Sherman-Morrison, in the 1/var metric), so it is
+    absorbed as u grows; a nuisance on other cells leaves the signature's z unchanged."""
+    from bearing_model.diagnosis.benchmark import _marginal_oracle
+
+    rng = np.random.default_rng(5)
+    n = 40
+    s = rng.standard_normal(n)
+    s0 = 0.3 * rng.standard_normal(n)
+    var = rng.uniform(0.5, 2.0, n)
+    z, ze = _marginal_oracle([(s[i], s0[i], var[i], {}) for i in range(n)])
+    diag = np.sum((s * s - s0 * s0) / var)
+    assert z == pytest.approx(math.sqrt(diag))
+    assert ze == pytest.approx(diag / math.sqrt(2.0 * np.sum((s0 * s0 / var) ** 2)))
+    # a nuisance along the signature, on the first half of the cells only
+    half = np.where(np.arange(n) < n // 2, 1.0, 0.0)
+    sig = s * half
+    for u in (0.5, 3.0, 30.0):
+        used = [(sig[i], 0.0, var[i], {"k": u * sig[i]} if half[i] else {}) for i in range(n)]
+        z, _ = _marginal_oracle(used)
+        norm2 = np.sum(sig * sig / var)
+        assert z ** 2 == pytest.approx(norm2 / (1.0 + u * u * norm2))
+    assert _marginal_oracle(used)[0] < 0.05 * math.sqrt(np.sum(sig * sig / var))
+    # the same nuisance with the signature on the other cells: nothing absorbed
+    other = s * (1.0 - half)
+    used = [(other[i], 0.0, var[i], {"k": 30.0 * sig[i]} if half[i] else {}) for i in range(n)]
+    assert _marginal_oracle(used)[0] == pytest.approx(math.sqrt(np.sum(other * other / var)))
+
+
 def test_score_counts_the_nominal_signature_rows_on_the_c4_cases_only():
     """locate_C4_nominal / top1_C4_nominal: over the C4 cases whose C4_nominal holds; a case
     failing C4 is not counted whatever C4_nominal says, and the C4 rows are unchanged."""
@@ -963,6 +995,12 @@ def test_score_counts_the_nominal_signature_rows_on_the_c4_cases_only():
     assert s["top1_z_nominal_>=12"][:2] == (1, 2)  # 20 (hit) and 12 (miss)
     assert s["top1_z_nominal_3.09-6"][:2] == (1, 1) and s["locate_z_nominal_<3.09"][:2] == (0, 1)
     assert s["top1_z_nominal_6-12"][:2] == (0, 0)
+    # the composite-null criterion: over the effect cases whose C4_marginal holds, whatever C4 says
+    rows = [dict(case(True, True, True), C4_marginal=True), dict(case(True, True, True), C4_marginal=False),
+            dict(case(False, False, False), C4_marginal=True), case(True, True, True)]  # the last: an older row
+    s = score_cases(rows)
+    assert s["top1_C4_marginal"][:2] == (1, 2) and s["locate_C4_marginal"][:2] == (1, 2)
+    assert s["top1"][:2] == (3, 3)
 
 
 def test_calibration_on_a_bound_is_reported_with_its_value_and_range():

@@ -47,6 +47,23 @@ expected statistic). The earlier oracle, noise only and no chaos correction, is 
 ``C4_noise_only`` / ``z_oracle_noise_only``: in a chaotic whirl it counts the
 decorrelation as signature and calls almost every case detectable.
 
+C4 with the truth's nuisances marginalised (``C4_marginal``, recorded and scored beside C4).
+sigma_form leaves out the two form members the diagnosis calibrates (traction.scale, and the
+radial clearance at the mean cage speed), and the diagonal oracle knows the sensors' gains
+and offsets. "No effect" is a composite hypothesis over all of them, so this oracle scores
+the signature in the covariance diag(sigma^2) + U U^T, U the directions of the truth's
+traction.scale and radial clearance draws (through the nominal's sensitivities), of each
+sensor's gain error and each probe's offset, each scaled by the standard deviation of its
+draw (``_nuisance_entries``): z^2 = Q(s) - Q(s0), Q the Mahalanobis norm, and the excess
+over chaos likewise (``_marginal_oracle``). Recomputed from the cached runs for the 308
+effect cases of the fourteen seed sets of 2026-12-24 (the diagonal z reproduced in every
+one): z falls by a median factor of 0.85 (gas drag, traction change) to 1.00 (race defect,
+waviness), and C4 changes in 3 of the 286 C4 cases (pocket_wear_13002 and _52004,
+cage_imbalance_49000: the excess over chaos falls from 3.1-3.4 to 2.5-3.0). All three were
+answered "none". So the C4 criterion is not inflated by the calibrated nuisances; the tool's
+misses on traction change (marginal z 6.5-18 in all 28 cases) are its own power, not the
+criterion's.
+
 C4 with the nominal model's signature (``C4_nominal``, recorded and scored beside C4, which
 stays the criterion of the expected answer). The C4 oracle knows the truth's signature s, and
 so the truth's form (its traction integration, clearances, traction level, integrator). A
@@ -102,6 +119,11 @@ BASE_NOISE = {"cage_y": 2e-7, "cage_z": 2e-7, "cage_speed": 0.3, "shaft_speed": 
 #: channels of the concealment checks C1-C3
 CONCEAL_CHANNELS = ("cage_y", "cage_z", "cage_speed", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
 GAIN_ERR = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "outer_ring_accel_z")
+GAIN_ERR_SD = 0.02  #: sd of the truth's sensor gain errors [-]
+OFFSET_SD = 20e-6  #: sd of the truth's probe offsets [m]
+#: the truth's nominal parameters: clearances x U(1 -/+ this), traction.scale U(1 -/+ this)
+TRUTH_CLEARANCE_TOL = 0.10
+TRUTH_TRACTION_TOL = 0.15
 #: severities per effect (theta in the catalogue's units): low / high
 SEVERITIES = {
     "cage_imbalance": (1.5e-5, 4e-5),
@@ -169,10 +191,11 @@ def truth_spec(rng: np.random.Generator) -> BearingSpec:
     s = BearingSpec()
     return s.replace(**{
         "traction.strips": 3,
-        "cage.pocket_clearance": s.cage.pocket_clearance * rng.uniform(0.9, 1.1),
-        "cage.guide_clearance": s.cage.guide_clearance * rng.uniform(0.9, 1.1),
-        "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(0.9, 1.1),
-        "traction.scale": rng.uniform(0.85, 1.15),
+        "cage.pocket_clearance": s.cage.pocket_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL, 1 + TRUTH_CLEARANCE_TOL),
+        "cage.guide_clearance": s.cage.guide_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL, 1 + TRUTH_CLEARANCE_TOL),
+        "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL,
+                                                                               1 + TRUTH_CLEARANCE_TOL),
+        "traction.scale": rng.uniform(1 - TRUTH_TRACTION_TOL, 1 + TRUTH_TRACTION_TOL),
         # form: the traction curve's shape (stretched along the sliding speed) and the contact law
         "traction.slip_scale": float(np.exp(rng.uniform(-1.0, 1.0) * math.log(TRUTH_SLIP_SCALE))),
         "model.hertz_method": TRUTH_HERTZ,
@@ -224,13 +247,15 @@ NULL_PERTURBATION = 1e-6
 
 
 def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid: str | None = None,
-                theta: float = 0.0) -> tuple[float, dict, float, float | None]:
-    """C4 oracle (module doc): sqrt(sum (s^2 - s0^2) / sigma^2), the per-point contributions,
-    the z of the excess over chaos and the nominal-signature z (module doc, ``C4_nominal``;
-    None without a catalogue effect ``eid`` or when its nominal run cannot be made).
+                theta: float = 0.0) -> dict:
+    """C4 oracle (module doc). Returns ``z``: sqrt(sum (s^2 - s0^2) / sigma^2), ``per``: the
+    per-point contributions, ``z_excess``: the z of the excess over chaos, ``z_nominal``: the
+    nominal-signature z (module doc, ``C4_nominal``; None without a catalogue effect ``eid``
+    or when its nominal run cannot be made), and ``z_marginal`` / ``z_excess_marginal``: the
+    same oracle with the truth's nuisances marginalised (:func:`_marginal_oracle`).
     ``feats``: per point the features (with, without the effect) of the noise-free truth runs."""
     from .catalogue import exact_value_change
-    from .compare import MASKED_CELLS, prepare_points
+    from .compare import MASKED_CELLS, cell_values, prepare_points
     from .recording import read_recording_set
 
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir, workers=workers)
@@ -241,10 +266,12 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
         prefetch([(effect(eid).spec_at(p.spec, theta), p.op, p.window) for p in points], cache_dir, workers)
     total, per, chaos_var = 0.0, {}, 0.0
     mf = []  # (s, T, sigma^2) of every cell: the truth's and the nominal's signature
+    used = []  # (s, s0, sigma^2, nuisance entries) of every cell, for the marginal oracle
     for p, (op, w, wo, nom, null), (fw, fo) in zip(points, runs, feats):
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
         tv = exact_value_change(p, eid, theta, cache_dir) if nominal_sig else None
         nominal_sig = nominal_sig and tv is not None
+        nuis = _nuisance_entries(p, cell_values)
         acc = 0.0
         for i, cell in enumerate(p.cells):
             if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:
@@ -260,6 +287,7 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
             if var > 0:
                 acc += (sgn * sgn - s0 * s0) / var
                 chaos_var += 2.0 * (s0 * s0 / var) ** 2
+                used.append((sgn, s0, var, {k: v[i] for k, v in nuis.items() if v[i] != 0.0}))
                 if tv is not None:
                     mf.append((sgn, float(tv[i]), var))
         per[p.label] = acc
@@ -268,7 +296,60 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
     # variable of variance s0^2: sum s^2/var then has spread sqrt(2 sum (s0^2/var)^2))
     z_excess = total / math.sqrt(chaos_var) if chaos_var > 0 else (math.inf if total > 0 else 0.0)
     z_nominal = matched_filter_z(*np.array(mf).reshape(-1, 3).T) if nominal_sig else None
-    return math.sqrt(max(total, 0.0)), per, z_excess, z_nominal
+    z_marg, z_excess_marg = _marginal_oracle(used)
+    return {"z": math.sqrt(max(total, 0.0)), "per": per, "z_excess": z_excess, "z_nominal": z_nominal,
+            "z_marginal": z_marg, "z_excess_marginal": z_excess_marg}
+
+
+def _nuisance_entries(p, cell_values) -> dict:
+    """The truth's nuisances at point ``p`` as directions over its cells (compared values),
+    each scaled by the standard deviation of its draw: traction.scale (sd of U(1 -/+
+    ``TRUTH_TRACTION_TOL``), through the point's traction sensitivity), the radial clearance
+    (sd of U(1 -/+ ``TRUTH_CLEARANCE_TOL``), through its sensitivity of the mean cage speed),
+    each sensor's gain (``GAIN_ERR_SD`` x the cell's value; an orbit cell half in each probe's)
+    and each probe's offset (``OFFSET_SD`` on its DC cell). A name shared by all points is one
+    nuisance of the whole recording set."""
+    base = cell_values(p.nom, p.is_order)
+    sd_traction, sd_radial = (tol / math.sqrt(3.0) for tol in (TRUTH_TRACTION_TOL, TRUTH_CLEARANCE_TOL))
+    out = {"traction.scale": cell_values(p.nom + sd_traction * p.J_traction, p.is_order) - base}
+    if p.J_radial is not None:
+        out["radial_clearance"] = sd_radial * np.real(p.J_radial)
+    for ch in GAIN_ERR:
+        w = np.array([1.0 if c[0] == ch else 0.5 if c[0] == "cage_orbit" and ch in ("cage_y", "cage_z") else 0.0
+                      for c in p.cells])
+        out["gain:" + ch] = GAIN_ERR_SD * w * base
+    for ch in ("cage_y", "cage_z"):
+        out["offset:" + ch] = np.array([OFFSET_SD if c == (ch, "stationary", "DC") else 0.0 for c in p.cells])
+    return out
+
+
+def _marginal_oracle(used: list) -> tuple[float, float]:
+    """The C4 oracle with the truth's nuisances marginalised (module doc, ``C4_marginal``).
+
+    ``used``: (s, s0, sigma^2, {nuisance: entry}) of every cell the oracle scores. The
+    covariance of "no effect" is C = diag(sigma^2) + U U^T, U the nuisance directions
+    (:func:`_nuisance_entries`), and the oracle's squared z the excess of the signature's
+    Mahalanobis norm over the chaos-only change's, Q(s) - Q(s0) with Q(x) = x^T C^-1 x; its
+    chaos spread is sqrt(2 tr((C^-1 S0)^2)), S0 = diag(s0^2), as for the diagonal oracle.
+    Returns (z, z of the excess over chaos)."""
+    if not used:
+        return 0.0, 0.0
+    s = np.array([u[0] for u in used])
+    s0 = np.array([u[1] for u in used])
+    v = np.array([u[2] for u in used])
+    names = sorted({k for u in used for k in u[3]})
+    U = np.zeros((s.size, len(names)))
+    for i, u in enumerate(used):
+        for k, x in u[3].items():
+            U[i, names.index(k)] = x
+    w = 1.0 / v
+    Minv = np.linalg.inv(np.eye(len(names)) + U.T @ (w[:, None] * U))
+    A = np.diag(w) - (w[:, None] * U) @ Minv @ (U.T * w[None, :])  # C^-1 (Woodbury)
+    excess = float(s @ A @ s - s0 @ A @ s0)
+    q = s0 * s0
+    spread = math.sqrt(2.0 * float(np.sum((A * q[None, :]) * (A * q[None, :]).T)))
+    z_excess = excess / spread if spread > 0 else (math.inf if excess > 0 else 0.0)
+    return math.sqrt(max(excess, 0.0)), z_excess
 
 
 def matched_filter_z(s: np.ndarray, t: np.ndarray, var: np.ndarray) -> float:
@@ -293,8 +374,8 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     for old in list(folder.glob("*.csv")) + list(folder.glob("*.json")):
         old.unlink()
     base, truth, redraws = runnable_truth(rng, case.effect, case.theta, case.name)
-    sens_gain = {ch: 1.0 + 0.02 * rng.standard_normal() for ch in GAIN_ERR}
-    offs = {"cage_y": 20e-6 * rng.standard_normal(), "cage_z": 20e-6 * rng.standard_normal()}
+    sens_gain = {ch: 1.0 + GAIN_ERR_SD * rng.standard_normal() for ch in GAIN_ERR}
+    offs = {"cage_y": OFFSET_SD * rng.standard_normal(), "cage_z": OFFSET_SD * rng.standard_normal()}
     run_amp = rng.uniform(0.3e-6, 0.8e-6)
     run_phase = rng.uniform(0, 2 * math.pi)
     window = MAX_WINDOW
@@ -432,18 +513,24 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
     rec["z_oracle_noise_only"] = float(math.sqrt(zor))
     rec["C4_noise_only"] = bool(math.sqrt(zor) > 3.09) if case.effect is not None else None
     if case.effect is not None:
-        snr, per, z_excess, z_nom = _oracle_snr(folder, runs, feats, cache_dir, workers, case.effect, case.theta)
-        rec["z_oracle"] = snr
-        rec["z_oracle_per_point"] = per
-        rec["z_excess_over_chaos"] = z_excess
-        rec["C4"] = bool(snr > 3.09 and z_excess > 3.09)
-        rec["z_nominal_signature"] = z_nom
-        rec["C4_nominal"] = None if z_nom is None else bool(rec["C4"] and z_nom > 3.09)
+        o = _oracle_snr(folder, runs, feats, cache_dir, workers, case.effect, case.theta)
+        rec["z_oracle"] = o["z"]
+        rec["z_oracle_per_point"] = o["per"]
+        rec["z_excess_over_chaos"] = o["z_excess"]
+        rec["C4"] = bool(o["z"] > 3.09 and o["z_excess"] > 3.09)
+        rec["z_nominal_signature"] = o["z_nominal"]
+        rec["C4_nominal"] = None if o["z_nominal"] is None else bool(rec["C4"] and o["z_nominal"] > 3.09)
+        rec["z_oracle_marginal"] = o["z_marginal"]
+        rec["z_excess_marginal"] = o["z_excess_marginal"]
+        rec["C4_marginal"] = bool(o["z_marginal"] > 3.09 and o["z_excess_marginal"] > 3.09)
     else:
         rec["z_oracle"] = None
         rec["C4"] = None
         rec["z_nominal_signature"] = None
         rec["C4_nominal"] = None
+        rec["z_oracle_marginal"] = None
+        rec["z_excess_marginal"] = None
+        rec["C4_marginal"] = None
     return rec
 
 
@@ -677,6 +764,12 @@ def score_cases(rows: list) -> dict:
     for name, key in (("locate_C4_nominal", "located_right"), ("top1_C4_nominal", "top1")):
         k = sum(bool(r.get(key)) for r in detn)
         s[name] = (k, len(detn), wilson(k, len(detn)))
+    # the effect cases detectable with the truth's nuisances marginalised (module doc): the
+    # same scores on the composite-null criterion
+    detm = [r for r in eff if r.get("C4_marginal")]
+    for name, key in (("locate_C4_marginal", "located_right"), ("top1_C4_marginal", "top1")):
+        k = sum(bool(r.get(key)) for r in detm)
+        s[name] = (k, len(detm), wilson(k, len(detm)))
     # the same by the size of that signature (a power curve): C4 cases by z_nominal_signature
     for lo, hi in Z_NOMINAL_BANDS:
         band = [r for r in det if r.get("z_nominal_signature") is not None and lo <= r["z_nominal_signature"] < hi]
