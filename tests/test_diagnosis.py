@@ -271,10 +271,12 @@ def test_benjamini_hochberg():
 def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
     """check_explains keeps a name whose fit leaves fewer cells located than the nominal
     model and less evidence in them (the benchmark's right names: 3 of 7 cells, none of 12,
-    none of none); it turns "unexplained" one that leaves as many cells or more (race_defect
-    on a strong out-of-catalogue waviness: 24 of 22), that creates discoveries where there
-    were none, or that leaves fewer cells with more evidence (the waviness at 6 um: 38 of
-    40 cells, evidence 1260 against 774); other verdicts are left alone."""
+    none of none), or the same cells with less evidence (gravity_70021: 1 of 1, 5.5 against
+    5.9); it turns "unexplained" one that leaves as many cells or more with new ones among
+    them (race_defect on a strong out-of-catalogue waviness: 24 of 22) or as much evidence
+    (14 of 14 at the same p), that creates discoveries where there were none, or that leaves
+    fewer cells with more evidence (the waviness at 6 um: 38 of 40 cells, evidence 1260
+    against 774); other verdicts are left alone."""
     from types import SimpleNamespace as NS
 
     from bearing_model.diagnosis.catalogue import Verdict
@@ -287,11 +289,14 @@ def test_a_named_effect_that_leaves_as_much_located_is_not_an_explanation():
     assert mismatch_evidence(found(3, 1e-4)) == pytest.approx(12.0)
     named = Verdict("named", "race_defect", [], "race_defect: Delta BIC 1504")
     for before, after in ((found(7), found(3)), (found(12), found(0)), (found(0), found(0)),
-                          (found(2, 1e-10), found(1, 1e-6))):
+                          (found(2, 1e-10), found(1, 1e-6)), (found(1, 1.3e-6), found(1, 3.3e-6)),
+                          (found(2, 1e-9), found(2, 1e-8))):
         v, fig = check_explains(named, before, after)
         assert v is named and fig["kept"]
+    # as many cells, less evidence, but one of them where the nominal model matched
+    moved = NS(discoveries=found(1, 1e-8).discoveries + found(1, 1e-8, point="15000rpm/1000N").discoveries)
     for before, after in ((found(22), found(24)), (found(14), found(14)), (found(0), found(1)),
-                          (found(40, 1e-8), found(38, 1e-12))):
+                          (found(40, 1e-8), found(38, 1e-12)), (found(2, 1e-10), moved)):
         v, fig = check_explains(named, before, after)
         n0, n1 = len(before.discoveries), len(after.discoveries)
         assert not fig["kept"] and v.verdict == "unexplained" and v.effect is None

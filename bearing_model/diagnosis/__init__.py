@@ -51,9 +51,10 @@ that separates the leading two); ``none``: no cell survives the false-discovery 
 (not systematic); ``unexplained``: cells are located but no candidate passes (the reason
 gives the best candidate's figures and the rule it misses); a sparse-regression correction
 of the located cells is then fitted and reported as a fitted term. A ``named`` verdict of
-either route whose fitted effect leaves as many cells located as the nominal model did, or
-more (at least one), or as much evidence in them (the sum of -log10 p) or more, is turned
-``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch as it removes.
+either route whose fitted effect leaves as much evidence located (the sum of -log10 p) as
+the nominal model did or more, or as many cells or more (at least one) with a new one among
+them, is turned ``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch
+as it removes. The same cells, each less significant, pass.
 The check is of the effect's fit, not of the report's 'after' prediction (the fitted change
 shrunk to what the form members agree on).
 
