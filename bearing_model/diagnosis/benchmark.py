@@ -189,13 +189,16 @@ class CaseFailed(RuntimeError):
 
 def truth_spec(rng: np.random.Generator) -> BearingSpec:
     s = BearingSpec()
+
+    def within(tol):  # a factor U(1 - tol, 1 + tol); the draws are made in the order below
+        return rng.uniform(1 - tol, 1 + tol)
+
     return s.replace(**{
         "traction.strips": 3,
-        "cage.pocket_clearance": s.cage.pocket_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL, 1 + TRUTH_CLEARANCE_TOL),
-        "cage.guide_clearance": s.cage.guide_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL, 1 + TRUTH_CLEARANCE_TOL),
-        "geometry.radial_clearance": s.geometry.radial_clearance * rng.uniform(1 - TRUTH_CLEARANCE_TOL,
-                                                                               1 + TRUTH_CLEARANCE_TOL),
-        "traction.scale": rng.uniform(1 - TRUTH_TRACTION_TOL, 1 + TRUTH_TRACTION_TOL),
+        "cage.pocket_clearance": s.cage.pocket_clearance * within(TRUTH_CLEARANCE_TOL),
+        "cage.guide_clearance": s.cage.guide_clearance * within(TRUTH_CLEARANCE_TOL),
+        "geometry.radial_clearance": s.geometry.radial_clearance * within(TRUTH_CLEARANCE_TOL),
+        "traction.scale": within(TRUTH_TRACTION_TOL),
         # form: the traction curve's shape (stretched along the sliding speed) and the contact law
         "traction.slip_scale": float(np.exp(rng.uniform(-1.0, 1.0) * math.log(TRUTH_SLIP_SCALE))),
         "model.hertz_method": TRUTH_HERTZ,
@@ -255,7 +258,7 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
     same oracle with the truth's nuisances marginalised (:func:`_marginal_oracle`).
     ``feats``: per point the features (with, without the effect) of the noise-free truth runs."""
     from .catalogue import exact_value_change
-    from .compare import MASKED_CELLS, cell_values, prepare_points
+    from .compare import MASKED_CELLS, prepare_points
     from .recording import read_recording_set
 
     points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir, workers=workers)
@@ -271,7 +274,7 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
         f0 = extract_features(null["t"], null, null["cage_speed"], null["shaft_speed"], noise=False)
         tv = exact_value_change(p, eid, theta, cache_dir) if nominal_sig else None
         nominal_sig = nominal_sig and tv is not None
-        nuis = _nuisance_entries(p, cell_values)
+        nuis = _nuisance_entries(p)
         acc = 0.0
         for i, cell in enumerate(p.cells):
             if cell in MASKED_CELLS or cell not in fw.value or cell not in fo.value or cell not in f0.value:
@@ -301,7 +304,7 @@ def _oracle_snr(folder, runs, feats, cache_dir, workers: int | None = None, eid:
             "z_marginal": z_marg, "z_excess_marginal": z_excess_marg}
 
 
-def _nuisance_entries(p, cell_values) -> dict:
+def _nuisance_entries(p) -> dict:
     """The truth's nuisances at point ``p`` as directions over its cells (compared values),
     each scaled by the standard deviation of its draw: traction.scale (sd of U(1 -/+
     ``TRUTH_TRACTION_TOL``), through the point's traction sensitivity), the radial clearance
@@ -309,6 +312,8 @@ def _nuisance_entries(p, cell_values) -> dict:
     each sensor's gain (``GAIN_ERR_SD`` x the cell's value; an orbit cell half in each probe's)
     and each probe's offset (``OFFSET_SD`` on its DC cell). A name shared by all points is one
     nuisance of the whole recording set."""
+    from .compare import cell_values
+
     base = cell_values(p.nom, p.is_order)
     sd_traction, sd_radial = (tol / math.sqrt(3.0) for tol in (TRUTH_TRACTION_TOL, TRUTH_CLEARANCE_TOL))
     out = {"traction.scale": cell_values(p.nom + sd_traction * p.J_traction, p.is_order) - base}
@@ -759,17 +764,14 @@ def score_cases(rows: list) -> dict:
         k = sum(bool(r.get(key)) for r in eff)  # whatever C4 says (the same cases, no selection)
         s[name] = (k, len(eff), wilson(k, len(eff)))
     # the C4 cases whose signature the nominal model predicts (module doc): a decomposition of
-    # the misses, not the criterion of the expected answer
-    detn = [r for r in det if r.get("C4_nominal")]
-    for name, key in (("locate_C4_nominal", "located_right"), ("top1_C4_nominal", "top1")):
-        k = sum(bool(r.get(key)) for r in detn)
-        s[name] = (k, len(detn), wilson(k, len(detn)))
-    # the effect cases detectable with the truth's nuisances marginalised (module doc): the
-    # same scores on the composite-null criterion
-    detm = [r for r in eff if r.get("C4_marginal")]
-    for name, key in (("locate_C4_marginal", "located_right"), ("top1_C4_marginal", "top1")):
-        k = sum(bool(r.get(key)) for r in detm)
-        s[name] = (k, len(detm), wilson(k, len(detm)))
+    # the misses, not the criterion of the expected answer; and the effect cases detectable
+    # with the truth's nuisances marginalised (module doc): the same scores on the
+    # composite-null criterion
+    for tag, sel in (("C4_nominal", [r for r in det if r.get("C4_nominal")]),
+                     ("C4_marginal", [r for r in eff if r.get("C4_marginal")])):
+        for name, key in (("locate", "located_right"), ("top1", "top1")):
+            k = sum(bool(r.get(key)) for r in sel)
+            s[f"{name}_{tag}"] = (k, len(sel), wilson(k, len(sel)))
     # the same by the size of that signature (a power curve): C4 cases by z_nominal_signature
     for lo, hi in Z_NOMINAL_BANDS:
         band = [r for r in det if r.get("z_nominal_signature") is not None and lo <= r["z_nominal_signature"] < hi]
