@@ -370,6 +370,44 @@ def test_most_folds_improving_and_a_positive_out_of_sample_gain_validate():
     assert not Fit("gravity", 9.8, (0.0, 20.0), 0.0, 0.0, 100, 40.0, 0.0, 30.0, located_gain=0.9).passes
 
 
+def test_a_name_the_criterion_strongly_disfavours_is_ambiguous():
+    """A passing candidate is not named when one that fails the validation fits better by
+    Delta BIC >= 6 (catalogue.outfitting): the verdict is "ambiguous" between them. Within 6
+    the validation decides, and the passing one is named. Signature route: only candidates
+    its shape test detects count, and only fits of the same route; the figures are those of
+    pocket_wear_86003 of the benchmark (land_damping named, pocket_wear better by 15.8)."""
+    from bearing_model.diagnosis.catalogue import STRONG_BIC, Fit, outfitting, select
+
+    def cell_fit(eid, dbic, located_gain):
+        return Fit(eid, 1.0, (0.0, 2.0), 0.0, 0.0, 100, dbic, 5.0, 3.0, located_gain=located_gain)
+
+    disc = [{"operating_point": p} for p in ("p0", "p1")]
+    ld = cell_fit("land_damping", 50.0, 0.5)
+    for dbic, expect in ((50.0 + STRONG_BIC, "ambiguous"), (50.0 + STRONG_BIC - 0.1, "named")):
+        pw = cell_fit("pocket_wear", dbic, 0.1)          # explains < 20 % of the located cells
+        assert ld.passes and not pw.passes
+        v = select([], None, [ld, pw], located=True, discoveries=disc)
+        assert v.verdict == expect, (dbic, v.reason)
+        if expect == "ambiguous":
+            assert v.effect is None and v.tied == ["land_damping", "pocket_wear"]
+            assert "pocket_wear fits better by Delta BIC 6.0 (>= 6) and does not pass" in v.reason
+            assert "10 % of the located cells' chi^2 explained < 20 %" in v.reason
+        else:
+            assert v.effect == "land_damping"
+
+    def sig_fit(eid, dbic, p, heldout_p):
+        return Fit(eid, 1.0, (0.0, 2.0), 0.0, 0.0, 100, dbic, 30.0, 20.0, route="signature", signature_p=p,
+                   signature_threshold=0.01 / 11, heldout_p=heldout_p, heldout_threshold=0.05, loo_p=0.04)
+
+    best = sig_fit("land_damping", 48.8, 1.5e-4, 0.04)
+    pw = sig_fit("pocket_wear", 64.6, 6.3e-18, 0.08)
+    undetected = sig_fit("gas_drag", 90.0, 8.6e-3, None)
+    other_route = cell_fit("gravity", 200.0, 0.1)
+    assert best.passes and not pw.passes
+    assert outfitting(best, [best, pw, undetected, other_route]) == [pw]
+    assert outfitting(pw, [best, pw]) == []                # a rival must fail, and fit better
+
+
 def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
     """The reason of a "none" for discoveries at one operating point only names the number of
     cells, the strongest one with its p, and where further recordings would tell."""

@@ -45,8 +45,10 @@ calibrated nominal model (chi^2 differences divided by the overdispersion), its 
 operating-point-out chi^2 gain is positive (or most folds improve their left-out point and,
 with the held-out points' gain, the out-of-sample gain is positive) and it explains >= 20 %
 of the located cells' chi^2. ``named``: one passing candidate leads the others by Delta BIC
->= 6; ``ambiguous``: several passing candidates within 6 (the report names the measurement
-that separates the leading two); ``none``: no cell survives the false-discovery control
+>= 6; ``ambiguous``: several passing candidates within 6, or a candidate that does not pass
+fits better than the best passing one by 6 or more (:func:`.catalogue.outfitting`: the
+criterion prefers what the validation rejects; the report names the measurement that
+separates the leading two); ``none``: no cell survives the false-discovery control
 (candidates are then not fitted), or the discoveries sit at a single operating point only
 (not systematic); ``unexplained``: cells are located but no candidate passes (the reason
 gives the best candidate's figures and the rule it misses); a sparse-regression correction
@@ -66,7 +68,8 @@ more than the same folds improve the replicates' (each bootstrap p < 0.05: bette
 24 replicates; or, for the folds, the out-of-sample gain, folds + held-out points, is better
 than all 24 replicates' and the folds' better than their median). ``named``: the passing
 candidate of largest Delta chi^2 leads the next passing one by >= 6 (one parameter each: the
-cell route's Delta BIC rule); ``ambiguous`` otherwise; ``unexplained`` when none passes but
+cell route's Delta BIC rule) and no candidate detected below the threshold that does not
+validate fits better than it by 6 or more; ``ambiguous`` otherwise; ``unexplained`` when none passes but
 some candidate's p-value is below the threshold (a mismatch is located along its template,
 and the fit along it does not carry to the points it was not fitted on); ``none`` otherwise.
 The located cells are then the ones that carry the largest shares of the candidates'

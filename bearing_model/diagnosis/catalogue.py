@@ -712,6 +712,26 @@ class Verdict:
     separating_measurement: str | None = None
 
 
+def outfitting(best: Fit, fits: list) -> list:
+    """The candidates that fit the recording better than the passing ``best`` by at least
+    ``STRONG_BIC`` (Delta BIC, or the signature route's Delta chi^2: one parameter each) and
+    fail its validation, strongest first. The signature route counts only those its shape
+    test detects (p below the threshold). With one of them ``best`` is not named: the
+    information criterion strongly prefers an explanation the validation rejects, so the
+    verdict is "ambiguous" between them (:func:`select`, :func:`.signature.signature_route`).
+
+    Why: pocket_wear_86003 (blind set 86000) was named land_damping on the signature route
+    (Delta chi^2 48.8, validated) while pocket_wear fitted better by 15.8 (shape p 6e-18,
+    estimate 149 um for a truth of 160) and missed the held-out test by one replicate (null p
+    0.08 against 0.05). Of the names in the stored verdicts of ten blind sets (68000-86000)
+    that had a non-passing candidate of their route beside them (145), it changes this one
+    only; it can turn a name "ambiguous" and nothing else, so it adds no discovery."""
+    return sorted((f for f in fits if f is not best and f.route == best.route and not f.passes
+                   and f.delta_bic >= best.delta_bic + STRONG_BIC
+                   and (f.route != "signature" or (f.signature_p is not None and f.signature_p < f.signature_threshold))),
+                  key=lambda f: f.delta_bic, reverse=True)
+
+
 def _separating(points, cal, a: Fit, b: Fit) -> str:
     ea, eb = effect(a.id), effect(b.id)
     best = (0.0, None, None)
@@ -799,11 +819,18 @@ def select(points: list[PointData], cal: Calibration, fits: list, located: bool,
                                            "and no candidate is supported")
     best = passing[0]
     tied = [f for f in passing[1:] if f.delta_bic >= best.delta_bic - STRONG_BIC]
-    if tied:
-        sep = _separating(points, cal, best, tied[0])
-        why = (f"{best.id} (Delta BIC {best.delta_bic:.1f}) and {', '.join(t.id for t in tied)} "
-               f"(Delta BIC {', '.join(f'{t.delta_bic:.1f}' for t in tied)}) are within {STRONG_BIC:g} of each other")
-        return Verdict("ambiguous", None, fits, why, [best.id] + [t.id for t in tied], sep)
+    rivals = outfitting(best, fits)
+    if tied or rivals:
+        sep = _separating(points, cal, best, (tied + rivals)[0])
+        if tied:
+            why = (f"{best.id} (Delta BIC {best.delta_bic:.1f}) and {', '.join(t.id for t in tied)} "
+                   f"(Delta BIC {', '.join(f'{t.delta_bic:.1f}' for t in tied)}) are within {STRONG_BIC:g} of each other")
+        else:
+            why = f"{best.id} passes (Delta BIC {best.delta_bic:.1f})"
+        if rivals:
+            why += "; " + "; ".join(f"{r.id} fits better by Delta BIC {r.delta_bic - best.delta_bic:.1f} "
+                                    f"(>= {STRONG_BIC:g}) and does not pass ({_why_not(r)})" for r in rivals)
+        return Verdict("ambiguous", None, fits, why, [best.id] + [t.id for t in tied + rivals], sep)
     nxt = passing[1].delta_bic if len(passing) > 1 else (fits[1].delta_bic if len(fits) > 1 else float("nan"))
     why = (f"{best.id}: Delta BIC {best.delta_bic:.1f} over the nominal model (>= {STRONG_BIC:g}, strong), "
            f"leave-one-point-out chi^2 gain {best.loo_gain:.1f}{_loo_note(best)}, explains {100 * best.located_gain:.0f} % of "

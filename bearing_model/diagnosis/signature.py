@@ -695,8 +695,10 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     held-out points (bootstrap p < ``HELDOUT_ALPHA``) and the leave-one-training-point-out
     fits improve the left-out points more than the same fold estimates improve the null
     replicates' (the same level). Of the passing candidates the
-    one of largest Delta chi^2 is named when it leads the next by ``catalogue.STRONG_BIC``,
-    else they are ambiguous: the p-value detects, the information criterion selects (until
+    one of largest Delta chi^2 is named when it leads the next by ``catalogue.STRONG_BIC``
+    and no detected candidate that fails the validation fits better by as much
+    (:func:`.catalogue.outfitting`), else they are ambiguous: the p-value detects, the
+    information criterion selects (until
     2026-12-23 the smallest p was named when it led by a decade; p-values far below the
     threshold are extrapolations of each candidate's own fitted null and ranked
     ball_diameter_variation_1013 of the standard set, Delta 338, behind thermal_contraction,
@@ -706,7 +708,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
     the named or tied candidates, or of the significant ones) and a dict for the report."""
     from .catalogue import (EFFECT_IDS, STRONG_BIC, Fit, Verdict, _separating, compute_templates, effect,
-                            jackknife_widen, ladder_jobs, profile_interval)
+                            jackknife_widen, ladder_jobs, outfitting, profile_interval)
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
@@ -819,7 +821,8 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     passing.sort(key=lambda f: f.delta_bic, reverse=True)
     best = passing[0]
     tied = [f for f in passing[1:] if f.delta_bic > best.delta_bic - STRONG_BIC]
-    located = cells_of([best] + tied)
+    rivals = outfitting(best, fits)
+    located = cells_of([best] + tied + rivals)
     why = (f"signature route (no single cell significant): {best.id} {info['statistic']} p {best.signature_p:.2g} "
            f"< {thr:.2g} (bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, "
            f"held-out gain {best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain "
@@ -830,10 +833,15 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     if tied:
         why += (f"; tied within Delta chi^2 {STRONG_BIC:g}: "
                 + ", ".join(f"{t.id} Delta chi^2 {t.delta_bic:.1f} (p {t.signature_p:.2g})" for t in tied))
-    info = dict(info, reason=why, tied=[best.id] + [t.id for t in tied])
-    if tied:
-        return (Verdict("ambiguous", None, fits, why, info["tied"], _separating(points, cal, best, tied[0])),
-                located, info)
+    if rivals:
+        why += "; " + "; ".join(f"{r.id} fits better by Delta chi^2 {r.delta_bic - best.delta_bic:.1f} (>= {STRONG_BIC:g}; "
+                                f"{info['statistic']} p {r.signature_p:.2g}) and does not validate (held-out gain "
+                                f"{r.heldout_gain:.1f}{_hp(r)}, leave-one-point-out gain {r.loo_gain:.1f}{_loo_text(r)})"
+                                for r in rivals)
+    info = dict(info, reason=why, tied=[best.id] + [t.id for t in tied + rivals])
+    if tied or rivals:
+        return (Verdict("ambiguous", None, fits, why, info["tied"],
+                        _separating(points, cal, best, (tied + rivals)[0])), located, info)
     return Verdict("named", best.id, fits, why), located, info
 
 
