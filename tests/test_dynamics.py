@@ -512,8 +512,13 @@ def scipy_reference():
     z = model.n_balls
     T, dt = 1e-3, 2.5e-5
     t_eval = np.arange(0.0, T + 1e-12, dt)
-    ref = scipy_run(model, y0, 0.0, T, t_eval, method="DOP853", rtol=1e-12, atol=S.default_atol(z) * 1e-5)
-    assert ref.success
+    # DOP853 tries a few steps too long for the ~50 kHz contact modes (5 of 12,461
+    # evaluations, from 0.46 ms on): their stages overflow (|y| up to 1e259), the error
+    # estimate is NaN and the controller rejects the step. Those rejected trials are what numpy would
+    # warn of inside scipy ("invalid value encountered in dot"); the accepted solution is finite.
+    with np.errstate(invalid="ignore", over="ignore"):
+        ref = scipy_run(model, y0, 0.0, T, t_eval, method="DOP853", rtol=1e-12, atol=S.default_atol(z) * 1e-5)
+    assert ref.success and np.all(np.isfinite(ref.y))
     Yr = ref.y.T
     Qr = np.array([_per_ball(_diag(model, Yr[k], ref.t[k])[0], "Qi", z) for k in range(ref.t.size)])
     return model, y0, T, dt, ref.t, Yr, Qr
