@@ -391,7 +391,7 @@ def test_a_name_the_criterion_strongly_disfavours_is_ambiguous():
         if expect == "ambiguous":
             assert v.effect is None and v.tied == ["land_damping", "pocket_wear"]
             assert "pocket_wear fits better by Delta BIC 6.0 (>= 6) and does not pass" in v.reason
-            assert "10 % of the located cells' chi^2 explained < 20 %" in v.reason
+            assert "does not pass (pocket_wear (1 m): Delta BIC 56.0, 10 % of the located cells' chi^2 explained < 20 %" in v.reason
         else:
             assert v.effect == "land_damping"
 

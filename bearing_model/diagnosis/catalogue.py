@@ -761,15 +761,17 @@ def _loo_note(f: Fit) -> str:
             f"held-out gain {f.heldout_gain:.1f} the out-of-sample gain is {f.loo_gain + f.heldout_gain:.1f} > 0)")
 
 
-def _why_not(f: Fit) -> str:
+def _why_not(f: Fit, lead: str = "best ") -> str:
     """Which pass rules a cell-route fit misses, with its figures; for a leave-one-point-out
-    gain that is not positive, the fold that loses most (its estimate without that point)."""
+    gain that is not positive, the fold that loses most (its estimate without that point).
+    ``lead`` comes before its name: "best " for the leading candidate of an "unexplained",
+    "" for a rival of a passing one (:func:`outfitting`)."""
     unit = effect(f.id).unit
     out = [f"Delta BIC {f.delta_bic:.1f}{'' if f.delta_bic >= STRONG_BIC else f' < {STRONG_BIC:g}'}",
            f"{100 * f.located_gain:.0f} % of the located cells' chi^2 explained"
            f"{'' if f.located_gain >= LOCATED_GAIN_MIN else f' < {100 * LOCATED_GAIN_MIN:.0f} %'}",
            f"leave-one-point-out gain {f.loo_gain:.1f}{'' if f.loo_validates else ' <= 0'}"]
-    why = f"best {f.id} ({f.theta:.3g} {unit}): " + ", ".join(out)
+    why = f"{lead}{f.id} ({f.theta:.3g} {unit}): " + ", ".join(out)
     if not f.loo_validates and f.loo_folds:
         w = min(f.loo_folds, key=lambda d: d["gain"])
         why += (f" (without {w['left_out']} the estimate is {w['theta']:.3g} {unit}, and at it that point's "
@@ -829,7 +831,7 @@ def select(points: list[PointData], cal: Calibration, fits: list, located: bool,
             why = f"{best.id} passes (Delta BIC {best.delta_bic:.1f})"
         if rivals:
             why += "; " + "; ".join(f"{r.id} fits better by Delta BIC {r.delta_bic - best.delta_bic:.1f} "
-                                    f"(>= {STRONG_BIC:g}) and does not pass ({_why_not(r)})" for r in rivals)
+                                    f"(>= {STRONG_BIC:g}) and does not pass ({_why_not(r, lead='')})" for r in rivals)
         return Verdict("ambiguous", None, fits, why, [best.id] + [t.id for t in tied + rivals], sep)
     nxt = passing[1].delta_bic if len(passing) > 1 else (fits[1].delta_bic if len(fits) > 1 else float("nan"))
     why = (f"{best.id}: Delta BIC {best.delta_bic:.1f} over the nominal model (>= {STRONG_BIC:g}, strong), "
