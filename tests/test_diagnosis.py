@@ -540,7 +540,7 @@ OPS4 = ((10000, 1000, 800), (10000, 1200, 800), (15000, 1000, 800), (15000, 1200
 
 def test_end_to_end_names_concealed_defect(tmp_path, cache):
     from bearing_model.diagnosis import diagnose
-    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case
+    from bearing_model.diagnosis.benchmark import CaseSpec, generate_case, oracle_heldout
 
     case = CaseSpec("defect", 4, "race_defect", 3e-6, OPS4)
     rec = generate_case(case, tmp_path / "rec", cache_dir=cache, workers=2)
@@ -551,6 +551,16 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     v = diagnose(tmp_path / "rec", tmp_path / "out", progress=False, cache_dir=cache, workers=2)
     assert v["verdict"] == "named" and v["effect"] == "race_defect"
     assert abs(v["parameter"]["value"] - 3e-6) / 3e-6 < 0.5
+    # the held-out ceiling: with the truth's own change in place of the fit, the located cells
+    # of the accelerometer under the dent (at +y; its BPFO lines and envelope are the change)
+    # lose most of their residual; with no change at all nothing moves
+    runs: list = []
+    generate_case(case, tmp_path / "rec2", cache_dir=cache, truth_runs=runs)
+    assert len(runs) == len(OPS4)
+    o = oracle_heldout(tmp_path / "rec", runs, v, cache)
+    assert o["by_channel"]["outer_ring_accel_y"] > 0.5 and o["gain_located"] > 0.0
+    same = oracle_heldout(tmp_path / "rec", [(wo, wo) for _, wo in runs], v, cache)
+    assert same["gain_located"] == 0.0 and same["worst_channel_change"] == 0.0
     assert v["parameter"]["unit"] == "m"
     assert any(d["channel"].startswith("outer_ring_accel") for d in v["located"])
     saved = json.loads((tmp_path / "out" / "verdict.json").read_text())
@@ -936,6 +946,36 @@ def test_score_splits_the_parameter_score_by_the_stated_precision():
     assert row["param_rel_err"] == pytest.approx(0.25)
     assert row["param_interval_rel_halfwidth"] == pytest.approx(0.6)
     assert row["param_covered"]
+
+
+def test_score_counts_the_heldout_criterion_against_the_truths_own_change():
+    """heldout_criterion: both of the issue's conditions (located gain >= 30 %, no channel more
+    than 5 % worse), over the correctly named cases with a located gain;
+    heldout_oracle_meets_criterion: of those with the truth's own change scored
+    (``heldout_oracle``), how many it brings to the criterion; heldout_criterion_where_oracle_meets:
+    how many of those the tool's fit does."""
+    from bearing_model.diagnosis.benchmark import heldout_meets, score_cases
+
+    def row(gain, worst, oracle):
+        return {"name": "e", "effect": "gas_drag", "expected": "gas_drag", "verdict": "named", "named": "gas_drag",
+                "top1": True, "top3": True, "located_right": True, "false_discovery": False,
+                "C1": True, "C2": False, "C3": True, "C4": True, "named_route": "cells",
+                "heldout_nrmse": {"gain_located": gain, "worst_channel_change": worst},
+                "heldout_oracle": None if oracle is None else {"gain_located": oracle[0],
+                                                               "worst_channel_change": oracle[1]}}
+
+    rows = [row(0.5, 0.0, (0.8, 0.0)),      # both meet it
+            row(0.5, -0.06, (0.8, 0.0)),    # the tool makes a channel 6 % worse
+            row(0.1, 0.0, (0.9, -0.01)),    # the tool gains too little where the truth's change would not
+            row(0.4, 0.0, (0.2, 0.0)),      # the tool meets it, the truth's own change does not
+            row(0.35, 0.0, None),           # no oracle (an older row): in the criterion only
+            row(None, None, (0.9, 0.0))]    # no located gain: in neither
+    s = score_cases(rows)
+    assert s["heldout_criterion"][:2] == (3, 5)
+    assert s["heldout_oracle_meets_criterion"][:2] == (3, 4)
+    assert s["heldout_criterion_where_oracle_meets"][:2] == (1, 3)
+    assert heldout_meets({"gain_located": 0.30, "worst_channel_change": -0.05})
+    assert not heldout_meets({"gain_located": 0.2999, "worst_channel_change": None})
 
 
 def test_score_splits_the_heldout_gain_by_the_route_that_named_the_effect():

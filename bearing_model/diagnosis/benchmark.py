@@ -79,6 +79,22 @@ cage_imbalance_1001 (theta 4e-5 m, z_oracle 7.4): the signature at 10000 rpm is 
 one form change within the tolerances turns it (cos -0.02 to 0.89 with the nominal's, for
 strips 3, the truth's clearances, the truth's traction or rtol 1e-7), and the truth's form as a
 whole makes it orthogonal to the nominal's (cos 0.00 and -0.08): z_nominal_signature 1.7.
+
+Held-out ceiling (``heldout_oracle`` of an effect case's row, :func:`oracle_heldout`; since
+2026-12-25). The issue's fit criterion, a held-out NRMSE gain of 30 % on the located cells
+with no channel more than 5 % worse, asks the effect to be most of the located residual at
+the held-out points. Where the residual there is mostly form error and chaos (the truth's
+whirl against the nominal's), no model of the effect reaches it. The row records the same
+NRMSE table with the truth's own change (its run with the effect minus its run without,
+through the recording's sensor filter and noise, on the located cells) in place of the fit:
+what knowing the effect exactly would gain. ``heldout_oracle_meets_criterion`` counts the
+correctly named cases where that reaches the criterion, ``heldout_criterion_where_oracle_meets``
+how many of those the tool's fit does (a decomposition of ``heldout_criterion``, as the z
+bands are of locate). Recomputed from the cached runs for the 17 blind sets of
+benchmarks/DIAGNOSIS_RESULTS.md (273 correctly named C4 cases with a located gain): the
+truth's own change meets the criterion in 214 (gravity 5 of 18, pocket wear 4 of 13,
+traction change 6 of 11, ball-diameter variation 17 of 34; every land damping, waviness,
+thermal contraction and race defect), the tool in 163, and in 160 of the 214.
 """
 from __future__ import annotations
 
@@ -367,12 +383,15 @@ def matched_filter_z(s: np.ndarray, t: np.ndarray, var: np.ndarray) -> float:
     return float(np.sum(s * t / var)) / math.sqrt(tt) if tt > 0 else 0.0
 
 
-def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers: int | None = None) -> dict:
+def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers: int | None = None,
+                  truth_runs: list | None = None) -> dict:
     """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record.
 
     ``workers`` > 1 computes the truth, nominal and null runs, and the C4 oracle's nominal
     form ensemble, on that many processes (:func:`.simcache.prefetch`); the record does not
-    depend on it."""
+    depend on it. ``truth_runs``: a list that receives, per point in the order of the
+    recording's runs, the truth's engine runs (with, without the effect; their channels, before
+    the sensors) for :func:`oracle_heldout`."""
     rng = np.random.default_rng(case.seed)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -432,6 +451,8 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
         fo = fw if wo is w else extract_features(wo["t"], wo, wo["cage_speed"], wo["shaft_speed"], noise=False)
         fn = extract_features(nom["t"], nom, nom["cage_speed"], nom["shaft_speed"], noise=False)
         feats.append((fw, fo))
+        if truth_runs is not None:
+            truth_runs.append((w, wo))
         sync_pt.append({})
         form_pt.append({})
         for ch in BASE_NOISE:
@@ -584,17 +605,61 @@ def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False) -> 
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     folder = work / case.name
+    truth_runs: list = []
     try:
-        rec = generate_case(case, folder, cache_dir, progress=None)
+        rec = generate_case(case, folder, cache_dir, progress=None, truth_runs=truth_runs)
     except CaseFailed as e:
         return {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta, "skipped": str(e)}
     (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
     t1 = time.time()
     v = diagnose(folder, work / f"{case.name}_out", progress=False, cache_dir=cache_dir, report=report)
     rec.update(_score(rec, v))
+    if case.effect is not None:
+        rec["heldout_oracle"] = oracle_heldout(folder, truth_runs, v, cache_dir)
     rec["time_generate_s"] = t1 - t0
     rec["time_diagnose_s"] = time.time() - t1
     return json.loads(json.dumps(rec, default=float))  # plain JSON types (numpy scalars converted)
+
+
+def oracle_heldout(folder, truth_runs: list, verdict: dict, cache_dir=None) -> dict | None:
+    """The held-out NRMSE of the truth's own change (module doc, "Held-out ceiling").
+
+    The diagnosis's 'after' prediction with the effect's exact change in place of the fitted
+    one: per point, the features of the truth's run with the effect minus those of its run
+    without it (``truth_runs``, as :func:`generate_case` fills it; each through the
+    recording's sensor low-pass and with its stated noise, as the diagnosis builds its
+    templates), as a change along the nominal phase (:func:`.compare.magnitude_change`), on
+    the cells the verdict located only (elsewhere the truth's change of one chaotic
+    realisation is not the effect's, and the tool's 'after' prediction leaves such cells
+    alone too), scored by :func:`.pipeline.nrmse_table` on those cells, with the diagnosis's
+    own points, roles and calibration. Returns ``gain_located`` and
+    ``worst_channel_change`` of the held-out points (the keys of the verdict's ``nrmse``) and
+    ``by_channel`` (the gain of each channel's located cells), or None when nothing was
+    located (the row has no cells)."""
+    from .compare import _sim_features, _vector, calibrate, choose_roles, magnitude_change, prepare_points, run_noise
+    from .locate import cell_of
+    from .pipeline import nrmse_table
+    from .recording import read_recording_set
+
+    cells = {cell_of(d) for d in verdict.get("located", [])}
+    if not cells:
+        return None
+    points, _ = prepare_points(read_recording_set(folder), cache_dir=cache_dir)
+    if len(points) != len(truth_runs):
+        raise ValueError(f"oracle_heldout: {len(points)} points in {folder}, {len(truth_runs)} truth run pairs")
+    choose_roles(points)
+    cal = calibrate(points)
+    extra = {}
+    for p, (w, wo) in zip(points, truth_runs):
+        fw, fo = (_vector(_sim_features(run, p.spec.geometry.n_balls, cutoff_hz=SENSOR_CUTOFF_HZ,
+                                        noise_rms=run_noise(p)), p.cells) for run in (w, wo))
+        on = np.array([c in cells for c in p.cells])
+        extra[p.label] = np.where(on, magnitude_change(p.nom, fo, fw, p.is_order), 0.0)
+    held = nrmse_table(points, cal, extra, cells).get("heldout", {})
+    loc = held.get("located", {})
+    return {"gain_located": loc.get("gain"),
+            "worst_channel_change": min((d["gain"] for k, d in held.items() if k != "located"), default=None),
+            "by_channel": {ch: d["gain"] for ch, d in loc.get("by_channel", {}).items()}}
 
 
 def _progress_line(rec: dict) -> str:
@@ -738,6 +803,18 @@ PARAM_STATED_PRECISION = 0.20
 Z_NOMINAL_BANDS = ((-math.inf, 3.09), (3.09, 6.0), (6.0, 12.0), (12.0, math.inf))
 
 
+#: the issue's held-out criterion: NRMSE gain on the located cells >= 30 %, no channel > 5 % worse
+HELDOUT_GAIN_MIN = 0.30
+HELDOUT_WORST_MIN = -0.05
+
+
+def heldout_meets(n: dict) -> bool:
+    """Does a held-out NRMSE summary (``gain_located``, ``worst_channel_change``) meet the
+    issue's criterion (``HELDOUT_GAIN_MIN``, ``HELDOUT_WORST_MIN``)?"""
+    g, w = n.get("gain_located"), n.get("worst_channel_change")
+    return g is not None and g >= HELDOUT_GAIN_MIN and (w is None or w >= HELDOUT_WORST_MIN)
+
+
 def score_cases(rows: list) -> dict:
     """Aggregate scores with Wilson 95 % bounds."""
     def wilson(k, n):
@@ -801,7 +878,7 @@ def score_cases(rows: list) -> dict:
     og = [(n.get("gain_located"), n.get("worst_channel_change")) for n in unex]
     og = [(g, w) for g, w in og if g is not None]
     s["outside_corr_gain_median"] = float(np.median([g for g, _ in og])) if og else math.nan
-    k = sum(g >= 0.30 and (w is None or w >= -0.05) for g, w in og)
+    k = sum(heldout_meets({"gain_located": g, "worst_channel_change": w}) for g, w in og)
     s["outside_corr_ge_30pct_ok"] = (k, len(og), wilson(k, len(og)))
     k = sum(g < 0.0 for g, _ in og)
     s["outside_corr_worse"] = (k, len(og), wilson(k, len(og)))
@@ -816,18 +893,29 @@ def score_cases(rows: list) -> dict:
 
     gains = located_gains(held)
     s["heldout_nrmse_gain_median"] = float(np.median(gains)) if gains else math.nan
-    k = sum(g >= 0.30 for g in gains)
+    k = sum(g >= HELDOUT_GAIN_MIN for g in gains)
     s["heldout_gain_ge_30pct"] = (k, len(gains), wilson(k, len(gains)))
     # the same by the route that named the effect: the whole-signature route names effects
     # no cell of which is significant on its own, and its 'after' prediction keeps only the
     # cell changes the form members agree on, so its located cells change little
     for route in ("cells", "signature"):
         g = located_gains([r for r in held if r.get("named_route") == route])
-        k = sum(x >= 0.30 for x in g)
+        k = sum(x >= HELDOUT_GAIN_MIN for x in g)
         s[f"heldout_gain_ge_30pct_{route}_route"] = (k, len(g), wilson(k, len(g)))
     worst = [w for w in (r["heldout_nrmse"].get("worst_channel_change") for r in held) if w is not None]
-    k = sum(w >= -0.05 for w in worst)
+    k = sum(w >= HELDOUT_WORST_MIN for w in worst)
     s["heldout_no_channel_worse_5pct"] = (k, len(worst), wilson(k, len(worst)))
+    # the issue's criterion, both of its conditions, and the same for the truth's own change
+    # (module doc, "Held-out ceiling"): how many named cases any model of the effect could
+    # bring to it, and how many of those the tool does
+    scored = [r for r in held if r["heldout_nrmse"].get("gain_located") is not None]
+    k = sum(heldout_meets(r["heldout_nrmse"]) for r in scored)
+    s["heldout_criterion"] = (k, len(scored), wilson(k, len(scored)))
+    with_oracle = [r for r in scored if r.get("heldout_oracle")]
+    reach = [r for r in with_oracle if heldout_meets(r["heldout_oracle"])]
+    s["heldout_oracle_meets_criterion"] = (len(reach), len(with_oracle), wilson(len(reach), len(with_oracle)))
+    k = sum(heldout_meets(r["heldout_nrmse"]) for r in reach)
+    s["heldout_criterion_where_oracle_meets"] = (k, len(reach), wilson(k, len(reach)))
     # calibration of the whole-signature route's bootstrap null: on controls, the fraction of
     # its p-values (every candidate of every control on which it ran) below a level should be
     # that level; the count below the route's threshold should be ~ n x threshold
