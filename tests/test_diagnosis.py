@@ -543,7 +543,8 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     from bearing_model.diagnosis.benchmark import CaseSpec, generate_case, oracle_heldout
 
     case = CaseSpec("defect", 4, "race_defect", 3e-6, OPS4)
-    rec = generate_case(case, tmp_path / "rec", cache_dir=cache, workers=2)
+    runs: list = []
+    rec = generate_case(case, tmp_path / "rec", cache_dir=cache, workers=2, truth_runs=runs)
     assert rec["C1"] and rec["C4"]
     # the nominal model predicts the defect's signature (BPFO lines): its matched filter alone
     # detects it, as the truth's does
@@ -554,8 +555,6 @@ def test_end_to_end_names_concealed_defect(tmp_path, cache):
     # the held-out ceiling: with the truth's own change in place of the fit, the located cells
     # of the accelerometer under the dent (at +y; its BPFO lines and envelope are the change)
     # lose most of their residual; with no change at all nothing moves
-    runs: list = []
-    generate_case(case, tmp_path / "rec2", cache_dir=cache, truth_runs=runs)
     assert len(runs) == len(OPS4)
     o = oracle_heldout(tmp_path / "rec", runs, v, cache)
     assert o["by_channel"]["outer_ring_accel_y"] > 0.5 and o["gain_located"] > 0.0

@@ -638,7 +638,7 @@ def oracle_heldout(folder, truth_runs: list, verdict: dict, cache_dir=None) -> d
     located (the row has no cells)."""
     from .compare import _sim_features, _vector, calibrate, choose_roles, magnitude_change, prepare_points, run_noise
     from .locate import cell_of
-    from .pipeline import nrmse_table
+    from .pipeline import heldout_summary, nrmse_table
     from .recording import read_recording_set
 
     cells = {cell_of(d) for d in verdict.get("located", [])}
@@ -655,11 +655,9 @@ def oracle_heldout(folder, truth_runs: list, verdict: dict, cache_dir=None) -> d
                                         noise_rms=run_noise(p)), p.cells) for run in (w, wo))
         on = np.array([c in cells for c in p.cells])
         extra[p.label] = np.where(on, magnitude_change(p.nom, fo, fw, p.is_order), 0.0)
-    held = nrmse_table(points, cal, extra, cells).get("heldout", {})
-    loc = held.get("located", {})
-    return {"gain_located": loc.get("gain"),
-            "worst_channel_change": min((d["gain"] for k, d in held.items() if k != "located"), default=None),
-            "by_channel": {ch: d["gain"] for ch, d in loc.get("by_channel", {}).items()}}
+    table = nrmse_table(points, cal, extra, cells)
+    located = table.get("heldout", {}).get("located", {})
+    return dict(heldout_summary(table), by_channel={ch: d["gain"] for ch, d in located.get("by_channel", {}).items()})
 
 
 def _progress_line(rec: dict) -> str:
@@ -875,12 +873,11 @@ def score_cases(rows: list) -> dict:
     # the fitted correction of an out-of-catalogue effect answered "unexplained" (its located
     # cells' held-out NRMSE gain; the issue's fit criterion)
     unex = [r["heldout_nrmse"] for r in outc if r["verdict"] == "unexplained" and r.get("heldout_nrmse")]
-    og = [(n.get("gain_located"), n.get("worst_channel_change")) for n in unex]
-    og = [(g, w) for g, w in og if g is not None]
-    s["outside_corr_gain_median"] = float(np.median([g for g, _ in og])) if og else math.nan
-    k = sum(heldout_meets({"gain_located": g, "worst_channel_change": w}) for g, w in og)
+    og = [n for n in unex if n.get("gain_located") is not None]
+    s["outside_corr_gain_median"] = float(np.median([n["gain_located"] for n in og])) if og else math.nan
+    k = sum(heldout_meets(n) for n in og)
     s["outside_corr_ge_30pct_ok"] = (k, len(og), wilson(k, len(og)))
-    k = sum(g < 0.0 for g, _ in og)
+    k = sum(n["gain_located"] < 0.0 for n in og)
     s["outside_corr_worse"] = (k, len(og), wilson(k, len(og)))
     nd = [r for r in eff if not r.get("C4")]
     k = sum(r["verdict"] == "none" for r in nd)

@@ -36,7 +36,7 @@ from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict
 from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
 
-__all__ = ["diagnose", "nrmse_table"]
+__all__ = ["diagnose", "heldout_summary", "nrmse_table"]
 
 
 def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
@@ -100,6 +100,15 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         r = row(math.sqrt(sum(x[0] for x in sq) / len(sq)), math.sqrt(sum(x[1] for x in sq) / len(sq)))
         out.setdefault(role, {})["located"] = dict(r, channels=len(sq), by_channel=by_channel[role])
     return out
+
+
+def heldout_summary(table: dict) -> dict:
+    """The held-out figures of an :func:`nrmse_table`: ``gain_located`` (the gain of its
+    "located" row) and ``worst_channel_change`` (the smallest gain of a whole channel); None
+    where the table has no held-out point or no located cell there."""
+    held = table.get("heldout", {})
+    return {"gain_located": held.get("located", {}).get("gain"),
+            "worst_channel_change": min((d["gain"] for k, d in held.items() if k != "located"), default=None)}
 
 
 def mismatch_evidence(located) -> float:
@@ -313,7 +322,6 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         e = effect(best.id)
         param = {"name": e.parameter, "value": best.theta, "interval": list(best.interval), "unit": e.unit,
                  "interval_notes": interval_notes}
-    held = nr.get("heldout", {})
     res = {
         "verdict": v.verdict,
         "effect": v.effect,
@@ -328,8 +336,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         "discrepancy": None if disc is None else {k: val for k, val in disc.items() if k != "extra"},
         "calibration": cal.to_dict(),
         "points": [{"label": p.label, "role": p.role, "run": p.run.name, "window_s": p.window} for p in points],
-        "nrmse": {"per_role": nr, "gain_located": held.get("located", {}).get("gain"),
-                  "worst_channel_change": (min((d["gain"] for k, d in held.items() if k != "located"), default=None))},
+        "nrmse": {"per_role": nr, **heldout_summary(nr)},
         # cells located with the report's 'after' prediction (the named effect's change shrunk
         # to what the form members agree on, or the correction of an unexplained residual)
         "located_after_fit": None if after is None else len(after.discoveries),
