@@ -408,6 +408,36 @@ def test_a_name_the_criterion_strongly_disfavours_is_ambiguous():
     assert outfitting(pw, [best, pw]) == []                # a rival must fail, and fit better
 
 
+def test_a_lead_of_exactly_strong_bic_names_in_both_routes():
+    """Kass & Raftery's "strong" is Delta BIC >= 6: a passing candidate that leads the next
+    passing one by exactly ``STRONG_BIC`` is named, one that leads by less is tied with it
+    (catalogue.tied_with, shared by the cell route's select and the signature route; the
+    cell route used to tie at exactly 6)."""
+    from bearing_model.diagnosis.catalogue import STRONG_BIC, Fit, select, tied_with
+
+    def cell_fit(eid, dbic):
+        return Fit(eid, 1.0, (0.0, 2.0), 0.0, 0.0, 100, dbic, 5.0, 3.0, located_gain=0.9)
+
+    def sig_fit(eid, dbic):
+        return Fit(eid, 1.0, (0.0, 2.0), 0.0, 0.0, 100, dbic, 30.0, 20.0, route="signature", signature_p=1e-6,
+                   signature_threshold=0.01 / 11, heldout_p=0.04, heldout_threshold=0.05, loo_p=0.04)
+
+    disc = [{"operating_point": p} for p in ("p0", "p1")]
+    for make in (cell_fit, sig_fit):
+        best = make("land_damping", 50.0)
+        at = make("pocket_wear", 50.0 - STRONG_BIC)
+        near = make("gravity", 50.0 - STRONG_BIC + 0.01)
+        assert best.passes and at.passes and near.passes
+        assert tied_with(best, [best, at]) == []
+        assert tied_with(best, [best, at, near]) == [near]
+    v = select([], None, [cell_fit("land_damping", 50.0), cell_fit("pocket_wear", 50.0 - STRONG_BIC)],
+               located=True, discoveries=disc)
+    assert v.verdict == "named" and v.effect == "land_damping", v.reason
+    v = select([], None, [cell_fit("land_damping", 50.0), cell_fit("pocket_wear", 50.0 - STRONG_BIC + 0.01)],
+               located=True, discoveries=disc)
+    assert v.verdict == "ambiguous" and v.tied == ["land_damping", "pocket_wear"], v.reason
+
+
 def test_a_mismatch_at_one_point_says_where_and_what_would_tell():
     """The reason of a "none" for discoveries at one operating point only names the number of
     cells, the strongest one with its p, and where further recordings would tell."""

@@ -80,7 +80,7 @@ from .compare import Calibration, PointData, cell_values, cell_z, magnitude_chan
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["Effect", "CATALOGUE", "EFFECT_IDS", "screen", "compute_templates", "fit_candidate", "select",
-           "signature_cells", "refit_on_signature", "Verdict", "STRONG_BIC"]
+           "signature_cells", "refit_on_signature", "Verdict", "STRONG_BIC", "tied_with"]
 
 STRONG_BIC = 6.0
 #: above this cage-phase drift over the window [rad] a template is built in magnitudes
@@ -712,6 +712,15 @@ class Verdict:
     separating_measurement: str | None = None
 
 
+def tied_with(best: Fit, passing: list) -> list:
+    """The passing candidates ``best`` does not lead strongly: those within ``STRONG_BIC``
+    of it (Delta BIC, or the signature route's Delta chi^2: one parameter each). A lead of
+    exactly ``STRONG_BIC`` is strong (Kass & Raftery 1995: Delta BIC >= 6), so it names
+    ``best``. Both routes use it (:func:`select`, :func:`.signature.signature_route`); until
+    2026-12-25 the cell route counted a lead of exactly 6 as a tie."""
+    return [f for f in passing if f is not best and f.delta_bic > best.delta_bic - STRONG_BIC]
+
+
 def outfitting(best: Fit, fits: list) -> list:
     """The candidates that fit the recording better than the passing ``best`` by at least
     ``STRONG_BIC`` (Delta BIC, or the signature route's Delta chi^2: one parameter each) and
@@ -820,7 +829,7 @@ def select(points: list[PointData], cal: Calibration, fits: list, located: bool,
         return Verdict("none", None, fits, "no cell is significant after false-discovery control "
                                            "and no candidate is supported")
     best = passing[0]
-    tied = [f for f in passing[1:] if f.delta_bic >= best.delta_bic - STRONG_BIC]
+    tied = tied_with(best, passing)
     rivals = outfitting(best, fits)
     if tied or rivals:
         sep = _separating(points, cal, best, (tied + rivals)[0])

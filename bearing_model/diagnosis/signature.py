@@ -708,7 +708,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     are this route's (``route`` "signature"), the located cells (largest shares of Delta of
     the named or tied candidates, or of the significant ones) and a dict for the report."""
     from .catalogue import (EFFECT_IDS, STRONG_BIC, Fit, Verdict, _separating, compute_templates, effect,
-                            jackknife_widen, ladder_jobs, outfitting, profile_interval)
+                            jackknife_widen, ladder_jobs, outfitting, profile_interval, tied_with)
 
     say = progress or (lambda m: None)
     eids = list(EFFECT_IDS)
@@ -820,7 +820,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     # one parameter, so the order of Delta chi^2 (``delta_bic`` of these fits) is that of BIC
     passing.sort(key=lambda f: f.delta_bic, reverse=True)
     best = passing[0]
-    tied = [f for f in passing[1:] if f.delta_bic > best.delta_bic - STRONG_BIC]
+    tied = tied_with(best, passing)
     rivals = outfitting(best, fits)
     located = cells_of([best] + tied + rivals)
     why = (f"signature route (no single cell significant): {best.id} {info['statistic']} p {best.signature_p:.2g} "
