@@ -972,9 +972,17 @@ def test_score_splits_the_parameter_score_by_the_stated_precision():
          "located": [], "parameter": {"value": 10.0, "interval": [7.0, 16.0]}}
     row = _score(rec, v)
     assert row["named_route"] is None  # the candidate states no route
+    assert not row["named_on_agreed_change"]
     assert row["param_rel_err"] == pytest.approx(0.25)
     assert row["param_interval_rel_halfwidth"] == pytest.approx(0.6)
     assert row["param_covered"]
+    # a name validated on the change the form members agree on (signature.form_agreed_retest)
+    v["candidates"][0].update(route="signature", validated_on="the change the form members agree on")
+    row2 = _score(rec, v)
+    assert row2["named_route"] == "signature" and row2["named_on_agreed_change"]
+    s = score_cases([dict(rows[0], **{k: row2[k] for k in ("named_route", "named_on_agreed_change")}), rows[1],
+                     dict(rows[2], top1=False)])
+    assert s["top1_validated_on_agreed_change"][:2] == (1, 2)
 
 
 def test_score_counts_the_heldout_criterion_against_the_truths_own_change():

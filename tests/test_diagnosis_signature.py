@@ -3,6 +3,8 @@ the bootstrap-null fit, and the property the route is built on: a coherent model
 departure along a known direction is not evidence, an effect along its template is."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -141,15 +143,48 @@ def test_member_departures_count_once_in_the_covariance():
     assert S.group_test([null], cal, ["gas_drag"], roll_off=False)[0].delta < 10.0
 
 
+def test_a_gain_on_the_agreed_change_is_that_of_the_shrunk_template():
+    """point_gain with per-cell factors (the form members' agreement) scores the template
+    with each cell's change multiplied by its factor: the same gain as a point whose
+    template was shrunk beforehand, and on a recording where the template's second half is
+    not there (the members disagree on it: factor 0) it gains where the whole template,
+    right on one half and wrong on the other, gains about nothing."""
+    rng = np.random.default_rng(21)
+    n = 800
+    k = np.arange(n)
+    tmpl = 0.5 * np.cos(2 * np.pi * k / 40.0)
+    half = (k < n // 2).astype(float)
+    cal = Calibration()
+    meas = 10.0 + half * tmpl + rng.standard_normal(n)
+
+    def pt(t):
+        p = _point(meas, t, np.zeros(n))
+        p.chaos_var = np.zeros(n)
+        p.sig_form = np.zeros(n)
+        return p
+
+    whole = S.point_gain([pt(tmpl)], cal, "gas_drag", 10.0, roll_off=False)
+    agreed = S.point_gain([pt(tmpl)], cal, "gas_drag", 10.0, roll_off=False, factors={"pt": half})
+    shrunk = S.point_gain([pt(half * tmpl)], cal, "gas_drag", 10.0, roll_off=False)
+    assert agreed == pytest.approx(shrunk, rel=1e-12)
+    # expected: whole ~ 0 (gain n/4 a^2/... on one half, the same loss on the other), agreed
+    # ~ (n / 2) x 0.5^2 / 2 / 1.25 = 40 (noise 1 plus the 5 % form floor of 10 in each variance)
+    assert abs(whole) < 15.0 and agreed > 25.0
+    assert S.point_gain([pt(tmpl)], cal, "gas_drag", 10.0, roll_off=False,
+                        factors={"pt": np.ones(n)}) == pytest.approx(whole, rel=1e-12)
+
+
 def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null: float = 0.0,
-                loo_null: float = -50.0, shapes: dict | None = None):
+                loo_null: float = -50.0, shapes: dict | None = None, retest: dict | None = None):
     """signature_route with its engine-bound parts replaced: every candidate's observed Delta
     ``deltas``, a null of mean ``null_mean`` for all (or {id: mean}, 1 for the others),
     held-out / left-out gains ``gains`` (one value for both or a pair; the leave-one-point-out
     gain is that of the two training points), the null replicates' held-out gains spread
     about ``heldout_null`` and their leave-one-point-out gains about ``loo_null`` (sd 3 each).
     ``shapes``: every candidate's shape statistic (the detection statistic; without it the
-    route detects by Delta)."""
+    route detects by Delta). ``retest``: {id: (held-out p, leave-one-point-out p)} of the
+    test on the change the form members agree on (form_agreed_retest; the ids it was asked
+    for are appended to ``retest["asked"]``); None: its member runs cannot be made."""
     from bearing_model.diagnosis import catalogue
 
     class P:  # only what the route reads besides the replaced functions
@@ -191,7 +226,52 @@ def _route_with(monkeypatch, deltas: dict, null_mean, gains: dict, heldout_null:
             return loo_null + 3.0 * np.random.default_rng(6).standard_normal(24)
 
     monkeypatch.setattr(S, "HeldoutNull", HeldoutNull)
+
+    def form_agreed_retest(pts, cal, f, phi, hnull, cache_dir=None, workers=None):
+        if retest is None:
+            return None
+        retest.setdefault("asked", []).append(f.id)
+        hp, lp = retest[f.id]
+        return dataclasses.replace(f, heldout_gain=2.0, heldout_p=hp, loo_gain=3.0, loo_p=lp, oos_p=lp,
+                                   nominal_validation={"heldout_gain": f.heldout_gain, "heldout_null_p": f.heldout_p,
+                                                       "loo_gain": f.loo_gain, "loo_null_p": f.loo_p,
+                                                       "out_of_sample_null_p": f.oos_p})
+
+    monkeypatch.setattr(S, "form_agreed_retest", form_agreed_retest)
     return S.signature_route(points, Calibration())
+
+
+def test_a_fit_that_validates_on_the_agreed_change_only_is_named_and_says_so(monkeypatch):
+    """No candidate's fit validates on the nominal model's change: the leading detected
+    candidate (largest Delta) is tested again on the change the form members agree on
+    (form_agreed_retest). Passing there it is named, and the reason and verdict.json give
+    both validations; failing there the verdict stays 'unexplained' and the reason gives the
+    second test's figures. A candidate that passes on the nominal change needs no retest."""
+    deltas = {"gravity": 60.0, "land_damping": 40.0}
+    fails = {"gravity": -5.0, "land_damping": -5.0}
+    asked = {"gravity": (0.04, 0.04), "land_damping": (0.04, 0.04)}
+    v, located, _ = _route_with(monkeypatch, deltas, 1.0, fails, retest=asked)
+    assert asked["asked"] == ["gravity"]
+    assert v.verdict == "named" and v.effect == "gravity" and located
+    g = next(f for f in v.fits if f.id == "gravity")
+    assert g.passes and g.nominal_validation["heldout_gain"] == -5.0
+    assert "validated on the change the form members agree on (with the nominal model's whole change: " \
+           "held-out gain -5.0" in v.reason
+    d = g.to_dict()
+    assert d["validated_on"] == "the change the form members agree on"
+    assert d["nominal_change_validation"]["loo_gain"] == -10.0  # two training points at -5.0
+    failing = {"gravity": (0.2, 0.04)}
+    v, _, _ = _route_with(monkeypatch, deltas, 1.0, fails, retest=failing)
+    assert v.verdict == "unexplained" and failing["asked"] == ["gravity"]
+    assert "gravity tested again on the change the form members agree on: held-out gain 2.0 (null p 0.2 >= 0.05)" \
+        in v.reason
+    assert next(f for f in v.fits if f.id == "gravity").nominal_validation is None
+    v, _, _ = _route_with(monkeypatch, deltas, 1.0, fails)  # the members' runs cannot be made
+    assert v.verdict == "unexplained" and "tested again" not in v.reason
+    passes = {"gravity": (0.04, 0.04)}
+    v, _, _ = _route_with(monkeypatch, deltas, 1.0, {"gravity": 5.0, "land_damping": -5.0}, heldout_null=-20.0,
+                          retest=passes)
+    assert v.verdict == "named" and "asked" not in passes and "form members agree" not in v.reason
 
 
 def test_a_significant_signature_that_does_not_validate_is_unexplained(monkeypatch):

@@ -69,9 +69,13 @@ more than the same folds improve the replicates' (each bootstrap p < 0.05: bette
 than all 24 replicates' and the folds' better than their median). ``named``: the passing
 candidate of largest Delta chi^2 leads the next passing one by >= 6 (one parameter each: the
 cell route's Delta BIC rule) and no candidate detected below the threshold that does not
-validate fits better than it by 6 or more; ``ambiguous`` otherwise; ``unexplained`` when none passes but
-some candidate's p-value is below the threshold (a mismatch is located along its template,
-and the fit along it does not carry to the points it was not fitted on); ``none`` otherwise.
+validate fits better than it by 6 or more; ``ambiguous`` otherwise. When none passes but
+some candidate's p-value is below the threshold, the one of largest Delta chi^2 is tested
+again with each cell's change multiplied by the form members' agreement on it (the 'after'
+prediction's factor, :func:`.signature.form_agreed_retest`): passing there it is named, and
+the reason gives both validations; else ``unexplained`` (a mismatch is located along its
+template, and the fit along it does not carry to the points it was not fitted on). ``none``
+otherwise.
 The located cells are then the ones that carry the largest shares of the candidates'
 statistics (marked ``via``).
 
@@ -85,7 +89,9 @@ Cost: per operating point one nominal run and eight form-ensemble runs of 0.1 s 
 0.02 s + window 0.08 s), plus three runs per screened candidate (its template ladder), for
 every strong candidate one run per training point (at its leave-one-point-out estimate) and
 one or two per refinement; when the signature route runs, three runs per point for every
-candidate, 24 null replicates and 8 chaos re-runs of the nominal model per point. All are
+candidate, 24 null replicates and 8 chaos re-runs of the nominal model per point, and for a
+retest on the agreed change one run per point for the nominal form and each of its six
+members. All are
 cached on disk (:mod:`.simcache`), so a second recording set at the same points costs
 little; ``workers`` computes them on several processes (the CLI uses one per core).
 """

@@ -780,8 +780,10 @@ def _score(rec, v) -> dict:
             # the tool's own stated precision: the larger half-width of its 90 % interval, relative
             out["param_interval_rel_halfwidth"] = max(hi - val, val - lo) / abs(val) if val else math.inf
         if got == "named":  # the route that named it: "cells" or "signature"
-            out["named_route"] = next((c.get("route") for c in v.get("candidates", []) if c["id"] == v.get("effect")),
-                                      None)
+            c = next((c for c in v.get("candidates", []) if c["id"] == v.get("effect")), {})
+            out["named_route"] = c.get("route")
+            # validated on the change the form members agree on (signature.form_agreed_retest)
+            out["named_on_agreed_change"] = "validated_on" in c
         out["heldout_nrmse"] = v.get("nrmse", {})
     if rec["effect"] == "out_of_catalogue":  # the fitted correction's held-out NRMSE
         out["heldout_nrmse"] = v.get("nrmse", {})
@@ -866,6 +868,11 @@ def score_cases(rows: list) -> dict:
                 and (r["param_interval_rel_halfwidth"] <= PARAM_STATED_PRECISION) == inside]
         k = sum(r["param_rel_err"] <= 0.2 for r in band)
         s[f"param_20pct_interval_{tag}_{100 * PARAM_STATED_PRECISION:.0f}pct"] = (k, len(band), wilson(k, len(band)))
+    # the correct names whose fit validated only on the change the form members agree on
+    # (signature.form_agreed_retest; a decomposition of top1)
+    right = [r for r in det if r.get("top1")]
+    k = sum(bool(r.get("named_on_agreed_change")) for r in right)
+    s["top1_validated_on_agreed_change"] = (k, len(right), wilson(k, len(right)))
     k = sum(r["false_discovery"] for r in ctrl)
     s["false_discoveries_controls"] = (k, len(ctrl), wilson(k, len(ctrl)))
     k = sum(r["verdict"] == "unexplained" for r in outc)

@@ -480,6 +480,11 @@ class Fit:
     #: signature route: the null replicates' gains the two bootstrap p-values were taken
     #: against, ``{"heldout": [...], "loo": [...]}`` (one per replicate; empty: not tested)
     null_gains: dict = field(default_factory=dict)
+    #: signature route: the validation was run again on the change the form members agree on
+    #: (:func:`.signature.form_agreed_retest`) and its figures replaced these, the nominal
+    #: change's: ``{"heldout_gain", "heldout_null_p", "loo_gain", "loo_null_p",
+    #: "out_of_sample_null_p"}``; None: the fields above are the nominal change's
+    nominal_validation: dict | None = None
 
     @property
     def passes(self) -> bool:
@@ -539,7 +544,10 @@ class Fit:
                 **({"loo_folds": [dict(f) for f in self.loo_folds]} if self.loo_folds else {}),
                 **({"form_allowance": {"log_sd": float(self.form_log_sd),
                                        "member_relative_shifts": {k: float(v) for k, v in self.form_shifts.items()}}}
-                   if self.form_log_sd is not None else {})}
+                   if self.form_log_sd is not None else {}),
+                **({"validated_on": "the change the form members agree on",
+                    "nominal_change_validation": dict(self.nominal_validation)}
+                   if self.nominal_validation is not None else {})}
 
 
 def fit_candidate(points: list[PointData], cal: Calibration, eid: str, hits=(), located: set | None = None,

@@ -78,7 +78,7 @@ from ..thermal import refusal_when_cold
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change",
-           "admissible_edge", "clip_to_admissible"]
+           "agreement_factors", "admissible_edge", "clip_to_admissible"]
 
 MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate's sign (and the cap)
 
@@ -172,28 +172,44 @@ def member_shifts(points: list[PointData], cal: Calibration, eid: str, theta: fl
     return {n: v / t0 - 1.0 for n, v in est.items()}
 
 
+def agreement_factors(points: list[PointData], eid: str, members: dict) -> dict | None:
+    """label -> (factor, changed): per cell of each point, the positive-part James-Stein factor
+    max(0, 1 - U / d_0^2) of the effect's change at the members' theta (module doc, the
+    'after' prediction), and where the nominal form changes the cell at all (d_0 != 0; the
+    factor is 0 elsewhere). ``members``: :func:`form_member_points`. None without the nominal
+    member. The 'after' prediction (:func:`after_change`) and the signature route's test of a
+    fit on the change the members agree on (:func:`.signature.signature_route`) use it."""
+    nom = members.get("nominal")
+    if nom is None:
+        return None
+    others = [mp for n, mp in members.items() if n != "nominal"]
+    out = {}
+    for k, p in enumerate(points):
+        q0 = nom[k]
+        theta, _ = q0.templates[eid][0]
+        d0 = value_change(q0, eid, theta)
+        u = np.zeros(len(p.cells))
+        for mp in others:
+            u += (value_change(mp[k], eid, theta) - d0) ** 2
+        d2 = d0 * d0
+        out[p.label] = (np.where(d2 > 0, np.clip(1.0 - u / np.where(d2 > 0, d2, 1.0), 0.0, 1.0), 0.0), d2 > 0)
+    return out
+
+
 def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict, dict] | None:
     """The fitted effect's cell changes for the 'after' prediction (module doc): label ->
     complex change to add to the nominal prediction (the sensor roll-off the members were
     built with included), and a summary: ``cells`` (cells with a non-zero change), ``kept``
     (factor > 0), ``zeroed`` (factor 0) and ``median_factor_kept``. None without the nominal
     member."""
-    nom = members.get("nominal")
-    if nom is None:
+    fac = agreement_factors(points, eid, members)
+    if fac is None:
         return None
-    others = [mp for n, mp in members.items() if n != "nominal"]
     out, factors = {}, []
-    for k, p in enumerate(points):
-        q0 = nom[k]
-        theta, t0 = q0.templates[eid][0]
-        d0 = value_change(q0, eid, theta)
-        u = np.zeros(len(p.cells))
-        for mp in others:
-            u += (value_change(mp[k], eid, theta) - d0) ** 2
-        d2 = d0 * d0
-        factor = np.where(d2 > 0, np.clip(1.0 - u / np.where(d2 > 0, d2, 1.0), 0.0, 1.0), 0.0)
-        factors.append(factor[d2 > 0])
-        out[p.label] = q0.nom - p.nom + factor * t0
+    for q0, p in zip(members["nominal"], points):
+        factor, changed = fac[p.label]
+        factors.append(factor[changed])
+        out[p.label] = q0.nom - p.nom + factor * q0.templates[eid][0][1]
     f = np.concatenate(factors) if factors else np.zeros(0)
     kept = f[f > 0]
     return out, {"cells": int(f.size), "kept": int(kept.size), "zeroed": int(f.size - kept.size),

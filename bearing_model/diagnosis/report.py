@@ -237,6 +237,17 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                      f"{'-' if f.get('loo_null_p') is None else format(f['loo_null_p'], '.2g')} | "
                      f"{'-' if f.get('out_of_sample_null_p') is None else format(f['out_of_sample_null_p'], '.2g')} | "
                      f"{f['passes']} |")
+        for f in res["candidates"]:
+            nv = f.get("nominal_change_validation")
+            if f.get("route") == "signature" and nv:
+                fmt = (lambda x: "-" if x is None else format(x, ".2g"))  # noqa: E731
+                L += ["", f"{f['id']}'s held-out and LOO figures are those of its second validation, with each "
+                      "cell's change multiplied by the form members' agreement on it (the 'after' prediction's "
+                      "factor; bearing_model.diagnosis.signature.form_agreed_retest), run because no fit "
+                      f"validated with the nominal model's whole change. With that change: held-out gain "
+                      f"{nv['heldout_gain']:.1f} (null p {fmt(nv['heldout_null_p'])}), LOO gain "
+                      f"{nv['loo_gain']:.1f} (null p {fmt(nv['loo_null_p'])}), out-of-sample null p "
+                      f"{fmt(nv['out_of_sample_null_p'])}."]
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
                   "unexplained verdict, of the detection statistic of every candidate below the threshold:", "",

@@ -122,6 +122,31 @@ standard set's 24 effect cases kept every verdict and estimate. With the replica
 the standard controls give the same counts (27 / 11 / 2 of 660 against 27 / 10 / 2, 2 false
 discoveries), so what matters is the replicate being more exact than the prediction, not its
 matching the benchmark truth's own 1e-7.
+
+A second validation on the change the form members agree on (``FORM_AGREED_RETEST``, since
+2026-12-25; :func:`form_agreed_retest`). When some candidate is detected and no fit
+validates, the candidate of largest Delta is tested again: the same estimates and the same
+null replicates, with each cell's change multiplied by the form members' agreement on it,
+max(0, 1 - U / d_0^2), the factor of the report's 'after' prediction (:mod:`.formerror`).
+The nominal model's change at a held-out point can hold a response of its own whirl regime
+that the form tolerances do not pin down; where the truth's regime differs, that point loses
+by it while the effect is right (gravity_60020 of blind set 60000: -215.5 on the held-out
+points, 59.1 of it in one cage-orbit cell). The test it replaces asked the nominal model's
+whole change to carry; this one asks the part of it the model can predict within its form
+tolerances, which is the prediction the report scores. The retest is a second chance: a
+candidate passes if either validation passes, so its level is at most twice the one test's
+(each asks the gain to beat all 24 replicates). It acts only on recordings the route
+answered "unexplained". Measured by re-diagnosing those of the 17 blind sets of
+benchmarks/DIAGNOSIS_RESULTS.md (31 recordings; four of them were looked at while the rule
+was made): 10 become correct names (traction change 8, gravity 1, misalignment 1), one a
+wrong name (traction_change_90010 named misalignment, 5e-5 rad), 20 stay "unexplained",
+among them the one control. Their estimates are within 20 % of the truth in 2 of the 10
+(traction change is under-estimated by 24-48 % in 7 of its 8, where traction.scale's
+calibration took part of it up; gravity 16.95 for 9.81), and every 90 % interval covers the
+truth. The
+located cells' held-out NRMSE gain of those names is 0-5 %: the agreed change moves few
+cells. On the two sets run after it (92000, 94000) it acted on five recordings and named one
+of them, correctly (traction_change_94011).
 """
 from __future__ import annotations
 
@@ -138,7 +163,7 @@ from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, STIFFNESS_TO
 from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "ensure_chaos", "group_test", "null_replicates", "fit_null",
-           "signature_pvalues"]
+           "signature_pvalues", "form_agreed_retest"]
 
 GAIN_SD = 0.03  #: residual sensor-gain uncertainty after the calibration [-]
 ROLL_OFF_HZ = 8000.0  #: first-order sensor roll-off of one standard deviation [Hz]
@@ -294,12 +319,15 @@ def detection_statistic() -> str:
     return "shape" if DETECT_BY_SHAPE else "Delta"
 
 
-def _template(points, cal, eid, th, base):
+def _template(points, cal, eid, th, base, factors: dict | None = None):
     """Stacked change of the scored cells' prediction with candidate ``eid`` at ``th``;
-    ``base``: the calibrated nominal prediction of every point (:func:`_bases`)."""
+    ``base``: the calibrated nominal prediction of every point (:func:`_bases`);
+    ``factors``: label -> per-cell factor on the cell change (the form members' agreement,
+    :func:`.formerror.agreement_factors`), None: the nominal model's change as it is."""
     from .catalogue import change
 
-    return np.concatenate([(predict(p, cal, change(p, eid, th)) - b)[scored_mask(p)] for p, b in zip(points, base)])
+    return np.concatenate([(predict(p, cal, change(p, eid, th) * (1.0 if factors is None else factors[p.label]))
+                            - b)[scored_mask(p)] for p, b in zip(points, base)])
 
 
 def _bases(points, cal) -> list:
@@ -356,13 +384,15 @@ def group_test(points: list[PointData], cal: Calibration, eids, roll_off: bool =
     return out
 
 
-def point_gain(points: list[PointData], cal: Calibration, eid: str, theta: float, roll_off: bool = True) -> float:
-    """Q(r) - Q(r - T(theta)) on ``points`` (any roles): > 0 when theta improves them."""
+def point_gain(points: list[PointData], cal: Calibration, eid: str, theta: float, roll_off: bool = True,
+               factors: dict | None = None) -> float:
+    """Q(r) - Q(r - T(theta)) on ``points`` (any roles): > 0 when theta improves them.
+    ``factors``: as :func:`_template`."""
     if theta == 0.0 or not points:
         return 0.0
     r, v, U = covariance_factors(points, cal, roll_off)
     G = _Gls(v, U)
-    return G.q(r) - G.q(r - _template(points, cal, eid, theta, _bases(points, cal)))
+    return G.q(r) - G.q(r - _template(points, cal, eid, theta, _bases(points, cal), factors))
 
 
 def _phi(points: list[PointData], cal: Calibration, roll_off: bool = True) -> float:
@@ -656,17 +686,18 @@ class HeldoutNull:
                     self.add(reps, calibrate(reps))
         return self._sets
 
-    def gains(self, eid: str, theta: float) -> np.ndarray:
-        """Held-out gain Q(r) - Q(r - T(theta)) over phi on each replicate."""
-        return np.array([point_gain(held, cal, eid, theta, self.roll_off) / phi
+    def gains(self, eid: str, theta: float, factors: dict | None = None) -> np.ndarray:
+        """Held-out gain Q(r) - Q(r - T(theta)) over phi on each replicate (``factors``: as
+        :func:`_template`, the recording's, for the same prediction)."""
+        return np.array([point_gain(held, cal, eid, theta, self.roll_off, factors) / phi
                          for _, held, cal, phi in self._replicates()])
 
-    def loo_gains(self, eid: str, thetas: list) -> np.ndarray:
+    def loo_gains(self, eid: str, thetas: list, factors: dict | None = None) -> np.ndarray:
         """Leave-one-point-out gain of each replicate at the recording's fold estimates:
         sum over training point i of Q(r_i) - Q(r_i - T(thetas[i])), over phi (``thetas`` in
-        the order of the training points)."""
-        return np.array([sum(point_gain([q], cal, eid, th, self.roll_off) for q, th in zip(train, thetas)) / phi
-                         for train, _, cal, phi in self._replicates()])
+        the order of the training points; ``factors`` as in :meth:`gains`)."""
+        return np.array([sum(point_gain([q], cal, eid, th, self.roll_off, factors) for q, th in zip(train, thetas))
+                         / phi for train, _, cal, phi in self._replicates()])
 
 
 def heldout_pvalue(observed: float, null_gains: np.ndarray) -> float | None:
@@ -676,6 +707,68 @@ def heldout_pvalue(observed: float, null_gains: np.ndarray) -> float | None:
     if g.size == 0:
         return None
     return float((1 + np.sum(g >= observed)) / (1 + g.size))
+
+
+# --- the validation on the change the form members agree on ---------------------------------
+
+#: test the leading detected candidate again on the change the form members agree on when no
+#: candidate's fit validates on the nominal model's change (:func:`form_agreed_retest`)
+FORM_AGREED_RETEST = True
+
+
+def form_agreed_retest(points: list[PointData], cal: Calibration, f, phi: float, hnull: HeldoutNull,
+                       cache_dir=None, workers: int | None = None):
+    """The held-out and leave-one-point-out tests of the signature-route fit ``f`` run again
+    with each cell's change multiplied by the form members' agreement on it
+    (:func:`.formerror.agreement_factors` at f.theta: the 'after' prediction's factor), the
+    same estimates (f.theta, the folds' thetas) and the same null replicates, which get the
+    same prediction. Returns ``f`` with those figures, the nominal change's kept in
+    ``nominal_validation``, or None when the members' runs cannot be made.
+
+    Why: the nominal model's change at a point can hold a response of its own whirl regime
+    that the form tolerances do not pin down (the form members disagree on it by as much as
+    the change), and a held-out point where the truth's regime differs then loses by it
+    while the effect is right. The 'after' prediction the report scores leaves such cells
+    unchanged (:mod:`.formerror`); this tests that prediction. Measured on gravity_60020 of
+    blind set 60000 (truth 9.81 m/s^2, fit 17.1): the held-out points lose 215.5 with the
+    nominal change, 59.1 of it in the cage orbit's 2x at 15000 r/min / 1200 N, where the
+    template predicts +7.4 noise levels and the residual is -3.8; of its 1146 changed cells
+    the members agree on 38."""
+    from .formerror import agreement_factors, form_member_points
+
+    members = form_member_points(points, f.id, f.theta, cache_dir=cache_dir, workers=workers)
+    fac = agreement_factors(points, f.id, members)
+    if fac is None:
+        return None
+    factors = {lab: x for lab, (x, _) in fac.items()}
+    train = [p for p in points if p.role == "train"]
+    held = [p for p in points if p.role == "heldout"]
+    if len(f.loo_folds) != len(train) or any(d["left_out"] != p.label for d, p in zip(f.loo_folds, train)):
+        raise ValueError(f"form_agreed_retest: the folds of {f.id} are not those of the training points")
+    hg = point_gain(held, cal, f.id, f.theta, factors=factors) / phi
+    nh = hnull.gains(f.id, f.theta, factors)
+    folds = [dict(d, gain=float(point_gain([p], cal, f.id, d["theta"], factors=factors) / phi))
+             for d, p in zip(f.loo_folds, train)]
+    loo = sum(d["gain"] for d in folds)
+    nl = hnull.loo_gains(f.id, [d["theta"] for d in folds], factors)
+    before = {"heldout_gain": f.heldout_gain, "heldout_null_p": f.heldout_p, "loo_gain": f.loo_gain,
+              "loo_null_p": f.loo_p, "out_of_sample_null_p": f.oos_p}
+    return dataclasses.replace(f, heldout_gain=float(hg), heldout_p=heldout_pvalue(hg, nh), loo_gain=float(loo),
+                               loo_p=heldout_pvalue(loo, nl), oos_p=heldout_pvalue(loo + hg, nl + nh),
+                               loo_folds=folds, null_gains={"heldout": [float(x) for x in nh],
+                                                            "loo": [float(x) for x in nl]},
+                               nominal_validation=before)
+
+
+def _retest_text(f) -> str:
+    """How a fit validated on the form members' agreed change did on the nominal change."""
+    n = f.nominal_validation
+    if n is None:
+        return ""
+    p = (lambda x: "" if x is None else f" (null p {x:.2g})")
+    return (f"; validated on the change the form members agree on (with the nominal model's whole change: held-out "
+            f"gain {n['heldout_gain']:.1f}{p(n['heldout_null_p'])}, leave-one-point-out gain {n['loo_gain']:.1f}"
+            f"{p(n['loo_null_p'])})")
 
 
 # --- the signature route of the verdict -------------------------------------------------------
@@ -770,6 +863,18 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         fits.append(f)
     fits.sort(key=lambda f: f.signature_p)
     passing = [f for f in fits if f.passes]
+    significant = [f for f in fits if f.signature_p < thr]
+    retest = None
+    if not passing and significant and held and len(train) >= 2 and FORM_AGREED_RETEST:
+        # the leading detected candidate (largest Delta) tested again on the change the form
+        # members agree on (form_agreed_retest)
+        b = max(significant, key=lambda f: f.delta_bic)
+        say(f"signature route: {b.id} tested again on the change the form members agree on")
+        retest = form_agreed_retest(points, cal, b, next(t for t in tests if t.id == b.id).phi, hnull,
+                                    cache_dir=cache_dir, workers=workers)
+        if retest is not None and retest.passes:
+            fits[fits.index(b)] = retest
+            passing = [retest]
     info = {"replicates": int(min(len(v) for v in nulls.values())), "threshold_p": thr,
             "statistic": detection_statistic(),
             "null": {e: {"mean": fit_null(v).mean, "sd": fit_null(v).sd} for e, v in nulls.items()},
@@ -797,7 +902,6 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
         return out
 
     if not passing:
-        significant = [f for f in fits if f.signature_p < thr]
         if significant:
             # the null "model + noise + form error" is rejected along these directions, but
             # no fit along them carries to the points it was not fitted on: a mismatch is
@@ -807,6 +911,10 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
                    + f", but no fit along {'it' if len(significant) == 1 else 'them'} validates ("
                    + "; ".join(f"{f.id}: held-out gain {f.heldout_gain:.1f}{_hp(f)}, leave-one-point-out "
                                f"gain {f.loo_gain:.1f}{_loo_text(f)}" for f in significant) + ")")
+            if retest is not None:
+                why += (f"; {retest.id} tested again on the change the form members agree on: held-out gain "
+                        f"{retest.heldout_gain:.1f}{_hp(retest)}, leave-one-point-out gain {retest.loo_gain:.1f}"
+                        f"{_loo_text(retest)}")
             if not held:
                 why += "; with fewer than 4 operating points no point is held out"
             return Verdict("unexplained", None, fits, why), cells_of(significant, detected=True), dict(info, reason=why)
@@ -826,7 +934,7 @@ def signature_route(points: list[PointData], cal: Calibration, cache_dir=None, p
     why = (f"signature route (no single cell significant): {best.id} {info['statistic']} p {best.signature_p:.2g} "
            f"< {thr:.2g} (bootstrap null of {info['replicates']} replicates), Delta chi^2 {best.delta_bic:.1f}, "
            f"held-out gain {best.heldout_gain:.1f}{_hp(best)}, leave-one-point-out gain "
-           f"{best.loo_gain:.1f}{_loo_text(best)}")
+           f"{best.loo_gain:.1f}{_loo_text(best)}{_retest_text(best)}")
     if len(passing) > 1 and not tied:
         nxt = passing[1]
         why += f"; next passing {nxt.id}: Delta chi^2 {nxt.delta_bic:.1f} (p {nxt.signature_p:.2g})"
