@@ -131,7 +131,7 @@ max(0, 1 - U / d_0^2), the factor of the report's 'after' prediction (:mod:`.for
 The nominal model's change at a held-out point can hold a response of its own whirl regime
 that the form tolerances do not pin down; where the truth's regime differs, that point loses
 by it while the effect is right (gravity_60020 of blind set 60000: -215.5 on the held-out
-points, 59.1 of it in one cage-orbit cell). The test it replaces asked the nominal model's
+points, 53.4 of it in one cage-orbit cell). The test it replaces asked the nominal model's
 whole change to carry; this one asks the part of it the model can predict within its form
 tolerances, which is the prediction the report scores. The retest is a second chance: a
 candidate passes if either validation passes, so its level is at most twice the one test's
@@ -145,8 +145,9 @@ among them the one control. Their estimates are within 20 % of the truth in 2 of
 calibration took part of it up; gravity 16.95 for 9.81), and every 90 % interval covers the
 truth. The
 located cells' held-out NRMSE gain of those names is 0-5 %: the agreed change moves few
-cells. On the two sets run after it (92000, 94000) it acted on five recordings and named one
-of them, correctly (traction_change_94011).
+cells. On the four sets run after it (92000-98000) it acted on 12 recordings and named two of
+them, both correctly (traction_change_94011; gravity_98021, 13 % off), among the ten others
+one control (control_97000, "unexplained" before and after).
 """
 from __future__ import annotations
 
@@ -731,7 +732,7 @@ def form_agreed_retest(points: list[PointData], cal: Calibration, f, phi: float,
     while the effect is right. The 'after' prediction the report scores leaves such cells
     unchanged (:mod:`.formerror`); this tests that prediction. Measured on gravity_60020 of
     blind set 60000 (truth 9.81 m/s^2, fit 17.1): the held-out points lose 215.5 with the
-    nominal change, 59.1 of it in the cage orbit's 2x at 15000 r/min / 1200 N, where the
+    nominal change, 53.4 of it in the cage orbit's 2x at 15000 r/min / 1200 N, where the
     template predicts +7.4 noise levels and the residual is -3.8; of its 1146 changed cells
     the members agree on 38."""
     from .formerror import agreement_factors, form_member_points
