@@ -143,9 +143,8 @@ wrong name (traction_change_90010 named misalignment, 5e-5 rad), 20 stay "unexpl
 among them the one control. Their estimates are within 20 % of the truth in 2 of the 10
 (traction change is under-estimated by 24-48 % in 7 of its 8, where traction.scale's
 calibration took part of it up; gravity 16.95 for 9.81), and every 90 % interval covers the
-truth. The
-located cells' held-out NRMSE gain of those names is 0-5 %: the agreed change moves few
-cells. On the four sets run after it (92000-98000) it acted on 12 recordings and named two of
+truth. The located cells' held-out NRMSE gain of those names is 0-5 %: the agreed change
+moves few cells. On the four sets run after it (92000-98000) it acted on 12 recordings and named two of
 them, both correctly (traction_change_94011; gravity_98021, 13 % off), among the ten others
 one control (control_97000, "unexplained" before and after).
 """
