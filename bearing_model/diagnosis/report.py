@@ -31,6 +31,11 @@ def _fmt(x, unit=""):
         return str(x)
 
 
+def _p(x) -> str:
+    """A p-value of the report's tables to two digits, '-' when it was not computed."""
+    return "-" if x is None else format(x, ".2g")
+
+
 def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     import matplotlib
 
@@ -232,22 +237,19 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
             L.append(f"| {f['id']} | {f['delta_bic']:.1f} | {'-' if sh is None else format(sh['statistic'], '.1f')} | "
                      f"{'-' if sh is None else format(sh['amplitude'], '.2f')} | {nl['mean']:.1f} | {nl['sd']:.1f} | "
                      f"{f['signature_p']:.2g} | {f['heldout_chi2_gain']:.1f} | "
-                     f"{'-' if f.get('heldout_null_p') is None else format(f['heldout_null_p'], '.2g')} | "
-                     f"{f['loo_chi2_gain']:.1f} | "
-                     f"{'-' if f.get('loo_null_p') is None else format(f['loo_null_p'], '.2g')} | "
-                     f"{'-' if f.get('out_of_sample_null_p') is None else format(f['out_of_sample_null_p'], '.2g')} | "
+                     f"{_p(f.get('heldout_null_p'))} | {f['loo_chi2_gain']:.1f} | {_p(f.get('loo_null_p'))} | "
+                     f"{_p(f.get('out_of_sample_null_p'))} | "
                      f"{f['passes']} |")
         for f in res["candidates"]:
             nv = f.get("nominal_change_validation")
             if f.get("route") == "signature" and nv:
-                fmt = (lambda x: "-" if x is None else format(x, ".2g"))  # noqa: E731
                 L += ["", f"{f['id']}'s held-out and LOO figures are those of its second validation, with each "
                       "cell's change multiplied by the form members' agreement on it (the 'after' prediction's "
                       "factor; bearing_model.diagnosis.signature.form_agreed_retest), run because no fit "
                       f"validated with the nominal model's whole change. With that change: held-out gain "
-                      f"{nv['heldout_gain']:.1f} (null p {fmt(nv['heldout_null_p'])}), LOO gain "
-                      f"{nv['loo_gain']:.1f} (null p {fmt(nv['loo_null_p'])}), out-of-sample null p "
-                      f"{fmt(nv['out_of_sample_null_p'])}."]
+                      f"{nv['heldout_gain']:.1f} (null p {_p(nv['heldout_null_p'])}), LOO gain "
+                      f"{nv['loo_gain']:.1f} (null p {_p(nv['loo_null_p'])}), out-of-sample null p "
+                      f"{_p(nv['out_of_sample_null_p'])}."]
         if any(d.get("via") for d in res["located"]):
             L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
                   "unexplained verdict, of the detection statistic of every candidate below the threshold:", "",
