@@ -28,7 +28,8 @@ module              responsibility
 ``formerror``       the named parameter's interval widened by its dependence on the model's
                     form (refits with every form-ensemble member's template) and ended where
                     no member's bearing is valid cold, and the 'after' prediction kept to
-                    the cell changes the members agree on
+                    the cell changes the members agree on, without the (channel, frame)
+                    groups whose change the training points contradict
 ``discrepancy``     unexplained residual: group best-subset regression of the synchronously
                     averaged residual of the located cells on a physics-shaped library (speed
                     and load terms in proportion to the cell's nominal amplitude), one support
@@ -58,7 +59,7 @@ the nominal model did or more, or as many cells or more (at least one) with a ne
 them, is turned ``unexplained`` (:func:`.pipeline.check_explains`): it adds as much mismatch
 as it removes. The same cells, each less significant, pass.
 The check is of the effect's fit, not of the report's 'after' prediction (the fitted change
-shrunk to what the form members agree on).
+shrunk to what the form members agree on, less the groups the training points contradict).
 
 Signature route (:func:`.signature.signature_route`), when the rules above give ``none``: a
 candidate passes when its bootstrap-calibrated p-value is below 0.01 / 11 (Bonferroni over

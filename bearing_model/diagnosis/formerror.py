@@ -1,6 +1,6 @@
 """Model-form allowance of the named effect: its parameter's interval widened by the spread of
 the estimate over the form-ensemble members, and the 'after' prediction kept to the cell
-changes those members agree on.
+changes those members agree on and the training points do not contradict.
 
 The profile interval of theta (:func:`.catalogue.fit_candidate`, :mod:`.signature`) is a
 statistical interval *given* the nominal model's form: the template T(theta) is computed
@@ -64,6 +64,29 @@ torque is 10.8 % worse. gas_drag_1006's accelerometers are no longer worse once 
 is not profiled (:mod:`.bandwidth`, the same day): 14/15, and both at once 10/12. (The
 located cells' figures here are of the NRMSE pooled over the located cells, which the
 accelerometer cells dominated; since 2026-12-19 that row is the RMS of the channels' NRMSE.)
+
+Groups the training points contradict (:func:`drop_contradicted`, ``DROP_CONTRADICTED``, since
+2026-12-25). The members agree on a cell's change when the nominal model's response to the
+effect is the same within the form tolerances; the bearing's response can still be another
+one, through a form difference outside them. On the blind benchmark sets a named race defect
+made the held-out friction torque 5.8-8.7 % worse in 10 of 42 correctly named cases, with the
+depth within 9 % of the truth: the nominal model moves the torque's DC up (+2 % at 20000
+r/min) and its 2-8 kHz band down (-18 %) where the recordings show neither
+(race_defect_96018: held-out friction_torque NRMSE 0.180 -> 0.194, the located cells' gain
+0.99). So the 'after' prediction is checked group by group, (channel, frame), on the training
+points: a group whose summed squared error there is larger with the change than without gets
+no change at any point, and the report lists it with both errors. The held-out points do not
+take part, so their NRMSE stays an out-of-sample figure; on the training points the 'after'
+error of a dropped group is the nominal's by construction. The fit, the verdict, the
+parameter and its interval do not use it. Measured by re-diagnosing 116 named recordings of
+the 21 blind sets (every named one of the four sets 92000-98000, every race defect, every one
+with a held-out channel more than 5 % worse): every verdict and estimate is the same; of the
+114 correctly named C4 cases with located cells, 10 newly meet the issue's held-out criterion
+(race defect 9, ball_diameter_variation_74013), none stops meeting it, and the located cells'
+held-out gain falls in 2 (race_defect_74019 0.70 -> 0.56, ball_diameter_variation_72012 0.05
+-> 0.01, where a dropped group held located cells). A median of 3 groups is dropped per named
+verdict (0 in 9 of 116); the most frequent are cage_speed|stationary (43), outer_ring_accel_z|shaft
+(43) and friction_torque|stationary (42).
 """
 from __future__ import annotations
 
@@ -78,10 +101,13 @@ from ..thermal import refusal_when_cold
 from .simcache import STARTUP, simulate_channels
 
 __all__ = ["FORM_MEMBERS", "MAX_LOG_SHIFT", "form_member_points", "member_shifts", "widen_for_form", "after_change",
-           "agreement_factors", "admissible_edge", "clip_to_admissible"]
+           "agreement_factors", "DROP_CONTRADICTED", "drop_contradicted", "admissible_edge", "clip_to_admissible"]
 
 MAX_LOG_SHIFT = math.log(10.0)  #: |ln r_m| of a member that flips the estimate's sign (and the cap)
 
+#: the 'after' prediction leaves out the change of each (channel, frame) group the training
+#: points contradict (:func:`drop_contradicted`, module doc)
+DROP_CONTRADICTED = True
 #: the members whose tolerance the allowance propagates (traction.scale is calibrated and
 #: re-profiled with every candidate, so it is not an allowance)
 FORM_MEMBERS = tuple((n, c) for n, c in ENSEMBLE if not n.startswith("traction"))
@@ -214,6 +240,39 @@ def after_change(points: list[PointData], eid: str, members: dict) -> tuple[dict
     kept = f[f > 0]
     return out, {"cells": int(f.size), "kept": int(kept.size), "zeroed": int(f.size - kept.size),
                  "median_factor_kept": float(np.median(kept)) if kept.size else None}
+
+
+def drop_contradicted(points: list[PointData], cal: Calibration, extra: dict) -> tuple[dict, list]:
+    """The 'after' prediction ``extra`` (label -> complex cell change) without the change of every
+    (channel, frame) group that the training points contradict (module doc, "Groups the
+    training points contradict"): a group whose squared error summed over its scored cells of
+    all training points is larger with the change than without it gets no change at any point.
+    The probes' DC cells (``OFFSET_CHANNELS``: their offsets are calibrated) are neither judged
+    nor changed here. Returns the new ``extra`` and the dropped groups, each a dict of
+    ``channel``, ``frame``, ``train_sse_nominal`` and ``train_sse_with_change`` (in the
+    channel's unit squared), largest increase first."""
+    from .compare import OFFSET_CHANNELS, measured, predict, scored_mask
+
+    sse: dict = {}  # (channel, frame) -> [without, with]
+    for p in points:
+        if p.role != "train" or p.label not in extra:
+            continue
+        m, b, a, sm = measured(p), predict(p, cal), predict(p, cal, extra[p.label]), scored_mask(p)
+        for i, c in enumerate(p.cells):
+            if sm[i] and not (c[2] == "DC" and c[0] in OFFSET_CHANNELS) and a[i] != b[i]:
+                e = sse.setdefault((c[0], c[1]), [0.0, 0.0])
+                e[0] += (m[i] - b[i]) ** 2
+                e[1] += (m[i] - a[i]) ** 2
+    bad = {g for g, (e0, e1) in sse.items() if e1 > e0}
+    out = {}
+    for p in points:
+        if p.label not in extra:
+            continue
+        keep = np.array([(c[0], c[1]) not in bad for c in p.cells])
+        out[p.label] = np.where(keep, extra[p.label], 0.0)
+    dropped = [{"channel": g[0], "frame": g[1], "train_sse_nominal": sse[g][0], "train_sse_with_change": sse[g][1]}
+               for g in sorted(bad, key=lambda g: sse[g][0] - sse[g][1])]
+    return out, dropped
 
 
 def widen_for_form(fit: Fit, shifts: dict) -> Fit:

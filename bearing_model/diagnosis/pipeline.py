@@ -14,8 +14,8 @@ Steps (each module's doc gives the details):
 4c. a candidate named by the cell route is refitted with the sensor cut-off profiled where
    its cells identify it (:mod:`.bandwidth`: the recordings state no sensor bandwidth); the
    named parameter's interval is widened by its dependence on the model's form, and the
-   'after' prediction is kept to the cell changes the form members agree on
-   (:mod:`.formerror`);
+   'after' prediction is kept to the cell changes the form members agree on, less the
+   (channel, frame) groups whose change the training points contradict (:mod:`.formerror`);
 5. if unexplained (cells located, or a whole signature significant, and no candidate
    validated): a sparse-regression correction of the located cells (:mod:`.discrepancy`);
 6. write ``verdict.json`` and ``report.md`` with figures (:mod:`.report`).
@@ -270,7 +270,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             extra = extra_for(points, best.id, best.theta)
         # the interval widened by the estimate's dependence on the model's form (:mod:`.formerror`)
         # and the 'after' prediction kept to the cell changes the form members agree on
-        from .formerror import after_change, clip_to_admissible, form_member_points, member_shifts, widen_for_form
+        from .formerror import (DROP_CONTRADICTED, after_change, clip_to_admissible, drop_contradicted,
+                                form_member_points, member_shifts, widen_for_form)
 
         named = next(f for f in v.fits if f.id == v.effect)
         members = {} if named.theta == 0.0 else form_member_points(
@@ -284,6 +285,12 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
             say(f"  after prediction: of {after_info['cells']} changed cells {after_info['kept']} kept (median "
                 f"factor {after_info['median_factor_kept'] or 0.0:.2f}), {after_info['zeroed']} predicted unchanged "
                 "(the form members disagree on them by as much as the change)")
+            if DROP_CONTRADICTED:
+                extra, dropped = drop_contradicted(points, cal, extra)
+                after_info = dict(after_info, dropped_groups=dropped)
+                if dropped:
+                    say("  after prediction: no change in " + ", ".join(f"{d['channel']}|{d['frame']}" for d in dropped)
+                        + " (the training points' error there is larger with the effect's change than without)")
         wide, interval_notes = clip_to_admissible(widen_for_form(named, shifts), points)
         for msg in interval_notes:
             say(f"  {msg}")

@@ -169,6 +169,14 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   f"{ap['kept']} kept (median factor {ap['median_factor_kept'] or 0.0:.2f}), {ap['zeroed']} predicted "
                   "unchanged (the members disagree on them by as much as the change). The orbit and time-series "
                   "overlays are the engine run at the fitted value.", ""]
+            dg = ap.get("dropped_groups") or []
+            if dg:
+                L += ["The 'after' prediction also leaves these groups of cells at the nominal model, because on the "
+                      "training points their error is larger with the effect's change than without it (the model's "
+                      "response to the effect there is not the bearing's; bearing_model.diagnosis.formerror."
+                      "drop_contradicted): " + "; ".join(
+                          f"{d['channel']}|{d['frame']} (squared error {d['train_sse_nominal']:.3g} without, "
+                          f"{d['train_sse_with_change']:.3g} with)" for d in dg) + ".", ""]
         ck = res.get("explains_check")
         if ck and ck.get("kept") and ck["located_before"] == 0:
             L += ["No cell is located with the nominal model, nor with the effect at its fitted value "
