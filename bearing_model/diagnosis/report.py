@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import LOO_MEDIAN_P, effect
-from .features import ORBIT_ORDERS, synchronous_orbit
+from .features import ORBIT_ORDERS, channel_unit, synchronous_orbit
 from .locate import plot_heatmap, plot_located_cells, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
 from .signature import HELDOUT_ALPHA
@@ -172,11 +172,12 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
             dg = ap.get("dropped_groups") or []
             if dg:
                 L += ["The 'after' prediction also leaves these groups of cells at the nominal model, because on the "
-                      "training points their error is larger with the effect's change than without it (the model's "
-                      "response to the effect there is not the bearing's; bearing_model.diagnosis.formerror."
+                      "training points their error is larger with the effect's change than without it: the recordings "
+                      "do not support the model's change there (bearing_model.diagnosis.formerror."
                       "drop_contradicted): " + "; ".join(
                           f"{d['channel']}|{d['frame']} (squared error {d['train_sse_nominal']:.3g} without, "
-                          f"{d['train_sse_with_change']:.3g} with)" for d in dg) + ".", ""]
+                          f"{d['train_sse_with_change']:.3g} with, ({channel_unit(d['channel'])})^2)" for d in dg)
+                      + ".", ""]
         ck = res.get("explains_check")
         if ck and ck.get("kept") and ck["located_before"] == 0:
             L += ["No cell is located with the nominal model, nor with the effect at its fitted value "
