@@ -87,6 +87,14 @@ held-out gain falls in 2 (race_defect_74019 0.70 -> 0.56, ball_diameter_variatio
 -> 0.01, where a dropped group held located cells). A median of 3 groups is dropped per named
 verdict (0 in 9 of 116); the most frequent are cage_speed|stationary (43), outer_ring_accel_z|shaft
 (43) and friction_torque|stationary (42).
+
+Measured and not adopted (the same day): the 'after' prediction without the shrinkage (factor 1
+wherever the nominal form changes a cell, the contradicted groups still dropped). On the 65
+correctly named C4 cases of the blind sets 92000-98000 it meets the held-out criterion in 38
+against 45. The cell route's names fall from 36 of 38 to 25, with some held-out channel 5-118 %
+worse. The whole-signature route's names rise from 9 of 27 to 13, but that route validates its
+name with the unshrunk change on the held-out points, so there the figure would not be out of
+sample (benchmarks/DIAGNOSIS_RESULTS.md).
 """
 from __future__ import annotations
 
