@@ -371,21 +371,23 @@ def test_a_form_members_bearing_carries_the_effect_as_the_nominal_does():
 
 
 def test_after_prediction_drops_the_groups_the_training_points_contradict():
-    """formerror.drop_contradicted on synthetic points with known squared errors. Four real
+    """formerror.drop_contradicted on synthetic points with known squared errors. Five real
     cells: the torque's DC and 2-8 kHz band (the group friction_torque|stationary), an
-    accelerometer band (outer_ring_accel_y|stationary) and the y probe's DC (its offset is
-    calibrated). Measured 1.0 everywhere, nominal 0.9. On both training points the change
-    moves the accelerometer band to 1.0 (error 0.01 -> 0 per point: kept) and the torque DC
-    to 1.2 while its band goes to 0.95 (0.01 + 0.01 -> 0.04 + 0.0025 per point: larger, so the
-    whole group gets no change, at the held-out point too). The held-out point's changes,
-    which contradict its own measurement, do not decide anything; the probe's DC is neither
-    judged nor changed."""
+    accelerometer band (outer_ring_accel_y|stationary), the y probe's DC (its offset is
+    calibrated) and its 20-500 Hz band (cage_y|stationary). Measured 1.0 everywhere, nominal
+    0.9. On both training points the change moves the accelerometer band to 1.0 (error 0.01 ->
+    0 per point: kept), the torque DC to 1.2 while its band goes to 0.95 (0.01 + 0.01 -> 0.04 +
+    0.0025 per point: larger, so the whole group gets no change, at the held-out point too) and
+    the probe's band to 1.4 (0.01 -> 0.16: dropped). The held-out point's changes, which
+    contradict its own measurement, do not decide anything; the probe's DC is neither judged
+    nor changed, though its group is dropped."""
     from bearing_model.diagnosis.compare import Calibration, PointData
     from bearing_model.diagnosis.formerror import drop_contradicted
     from bearing_model.parameters import OperatingPoint
 
     cells = [("friction_torque", "stationary", "DC"), ("friction_torque", "stationary", "band:2000-8000Hz"),
-             ("outer_ring_accel_y", "stationary", "band:2000-8000Hz"), ("cage_y", "stationary", "DC")]
+             ("outer_ring_accel_y", "stationary", "band:2000-8000Hz"), ("cage_y", "stationary", "DC"),
+             ("cage_y", "stationary", "band:20-500Hz")]
 
     def point(label, role):
         n = len(cells)
@@ -395,16 +397,19 @@ def test_after_prediction_drops_the_groups_the_training_points_contradict():
                          sig_form=np.zeros(n), role=role)
 
     points = [point("a", "train"), point("b", "train"), point("h", "heldout")]
-    change = np.array([0.3, 0.05, 0.1, 0.5], complex)
-    extra = {"a": change, "b": change, "h": np.array([0.3, 0.05, -0.5, 0.5], complex)}
+    change = np.array([0.3, 0.05, 0.1, 0.5, 0.5], complex)
+    extra = {"a": change, "b": change, "h": np.array([0.3, 0.05, -0.5, 0.5, 0.5], complex)}
     out, dropped = drop_contradicted(points, Calibration(), extra)
-    assert [(d["channel"], d["frame"]) for d in dropped] == [("friction_torque", "stationary")]
-    assert dropped[0]["train_sse_nominal"] == pytest.approx(2 * (0.01 + 0.01))
-    assert dropped[0]["train_sse_with_change"] == pytest.approx(2 * (0.04 + 0.0025))
+    # largest increase first: the probe's band (0.30 over both points), then the torque (0.065)
+    assert [(d["channel"], d["frame"]) for d in dropped] == [("cage_y", "stationary"), ("friction_torque", "stationary")]
+    assert dropped[0]["train_sse_nominal"] == pytest.approx(2 * 0.01)
+    assert dropped[0]["train_sse_with_change"] == pytest.approx(2 * 0.16)
+    assert dropped[1]["train_sse_nominal"] == pytest.approx(2 * (0.01 + 0.01))
+    assert dropped[1]["train_sse_with_change"] == pytest.approx(2 * (0.04 + 0.0025))
     for label in "abh":
-        np.testing.assert_array_equal(out[label][:2], 0.0)
+        np.testing.assert_array_equal(out[label][[0, 1, 4]], 0.0)
         assert out[label][2] == extra[label][2] and out[label][3] == 0.5
     # a change every group's training error agrees with is returned as it was
-    out2, dropped2 = drop_contradicted(points, Calibration(), {k: np.where(np.arange(4) == 2, v, 0.0)
+    out2, dropped2 = drop_contradicted(points, Calibration(), {k: np.where(np.arange(5) == 2, v, 0.0)
                                                               for k, v in extra.items()})
     assert dropped2 == [] and out2["h"][2] == -0.5
