@@ -52,7 +52,7 @@ from .simcache import STARTUP, simulate_channels
 __all__ = ["MAX_WINDOW", "band_sigma", "FORM_FLOOR", "MASKED_CELLS", "STIFFNESS_TOLERANCE", "ENSEMBLE",
            "PointData", "Calibration",
            "point_label", "prepare_points", "calibrate", "calibrated_cells", "predict", "cell_z", "choose_roles",
-           "cell_values", "form_floor", "residual"]
+           "cell_values", "form_floor", "residual", "is_offset_dc"]
 
 MAX_WINDOW = 0.08  #: longest analysed window [s]
 FORM_FLOOR = 0.05  #: relative floor of the model-form uncertainty [-]
@@ -61,6 +61,15 @@ GAIN_CHANNELS = ("cage_y", "cage_z", "friction_torque", "outer_ring_accel_y", "o
 GAIN_BOUNDS = (0.95, 1.05)
 OFFSET_CHANNELS = ("cage_y", "cage_z")
 OFFSET_BOUND = 100e-6  #: [m]
+
+
+def is_offset_dc(cell) -> bool:
+    """Is ``cell`` the DC of a probe whose offset is calibrated (``OFFSET_CHANNELS``)? Such a
+    cell says nothing about the physics once the offset is fitted: the NRMSE
+    (:func:`.pipeline.nrmse_table`) and the 'after' prediction's training check
+    (:func:`.formerror.drop_contradicted`) leave it out."""
+    return cell[2] == "DC" and cell[0] in OFFSET_CHANNELS
+
 TRACTION_BOUNDS = (0.8, 1.2)
 TRACTION_PRIOR_SD = 0.1
 RADIAL_BOUNDS = (-0.10, 0.10)  #: relative change of the radial clearance [-]

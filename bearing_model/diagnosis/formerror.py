@@ -259,10 +259,7 @@ def drop_contradicted(points: list[PointData], cal: Calibration, extra: dict) ->
     nor changed here. Returns the new ``extra`` and the dropped groups, each a dict of
     ``channel``, ``frame``, ``train_sse_nominal`` and ``train_sse_with_change`` (in the
     channel's unit squared), largest increase first."""
-    from .compare import OFFSET_CHANNELS, measured, predict, scored_mask
-
-    def offset_dc(c):
-        return c[2] == "DC" and c[0] in OFFSET_CHANNELS
+    from .compare import is_offset_dc, measured, predict, scored_mask
 
     sse: dict = {}  # (channel, frame) -> [without, with]
     for p in points:
@@ -270,7 +267,7 @@ def drop_contradicted(points: list[PointData], cal: Calibration, extra: dict) ->
             continue
         m, b, a, sm = measured(p), predict(p, cal), predict(p, cal, extra[p.label]), scored_mask(p)
         for i, c in enumerate(p.cells):
-            if sm[i] and not offset_dc(c) and a[i] != b[i]:
+            if sm[i] and not is_offset_dc(c) and a[i] != b[i]:
                 e = sse.setdefault((c[0], c[1]), [0.0, 0.0])
                 e[0] += (m[i] - b[i]) ** 2
                 e[1] += (m[i] - a[i]) ** 2
@@ -279,7 +276,7 @@ def drop_contradicted(points: list[PointData], cal: Calibration, extra: dict) ->
     for p in points:
         if p.label not in extra:
             continue
-        keep = np.array([(c[0], c[1]) not in bad or offset_dc(c) for c in p.cells])
+        keep = np.array([(c[0], c[1]) not in bad or is_offset_dc(c) for c in p.cells])
         out[p.label] = np.where(keep, extra[p.label], 0.0)
     dropped = [{"channel": g[0], "frame": g[1], "train_sse_nominal": sse[g][0], "train_sse_with_change": sse[g][1]}
                for g in sorted(bad, key=lambda g: sse[g][0] - sse[g][1])]

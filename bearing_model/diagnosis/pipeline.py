@@ -32,7 +32,7 @@ import numpy as np
 
 from .catalogue import (compute_templates, effect, extra_for, fit_candidate, ladder_jobs, refine_candidate,
                         refit_on_signature, screen, select, signature_cells)
-from .compare import OFFSET_CHANNELS, calibrate, choose_roles, measured, predict, prepare_points, scored_mask
+from .compare import calibrate, choose_roles, is_offset_dc, measured, predict, prepare_points, scored_mask
 from .locate import cell_of, locate, summarize_cells
 from .recording import read_recording_set
 
@@ -76,7 +76,7 @@ def nrmse_table(points, cal, extra: dict | None, located_cells: set) -> dict:
         a = predict(p, cal, None if extra is None else extra.get(p.label))
         sm = scored_mask(p)
         for i, c in enumerate(p.cells):
-            if not sm[i] or (c[2] == "DC" and c[0] in OFFSET_CHANNELS):
+            if not sm[i] or is_offset_dc(c):
                 continue
             terms = ((m[i] - b[i]) ** 2, (m[i] - a[i]) ** 2, m[i] ** 2)
             add(acc, (p.role, c[0]), terms)
