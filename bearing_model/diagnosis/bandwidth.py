@@ -171,9 +171,12 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     cc = np.array([float(np.min(profiles[u][1])) for u in uu])
     j = int(np.argmin(cc))
     if 0 < j < uu.size - 1:
-        a, b, _ = np.polyfit(uu[j - 1:j + 2], cc[j - 1:j + 2], 2)
+        # fitted in u centred on the best point and scaled by the span: in u itself (~1e-4 s)
+        # the three-point Vandermonde matrix is ill-conditioned (numpy's RankWarning)
+        span = uu[j + 1] - uu[j - 1]
+        a, b, _ = np.polyfit((uu[j - 1:j + 2] - uu[j]) / span, cc[j - 1:j + 2], 2)
         if a > 0:
-            evaluate(float(min(max(-b / (2 * a), uu[j - 1]), uu[j + 1])))
+            evaluate(float(min(max(uu[j] - b / (2 * a) * span, uu[j - 1]), uu[j + 1])))
     u_best = min(profiles, key=lambda u: float(np.min(profiles[u][1])))
     fc = _cutoff(u_best)
     if progress:
