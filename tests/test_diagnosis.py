@@ -50,6 +50,8 @@ def test_round_trip(tmp_path):
     (lambda d: d.update(format="bearing-recording/2"), "format"),
     (lambda d: d.update(sample_rate_Hz=10000), "sample_rate_Hz"),
     (lambda d: d["channels"]["cage_y"].update(noise_rms=-1), "channels.cage_y.noise_rms"),
+    (lambda d: d["channels"]["cage_y"].update(bandwidth_Hz=0), "channels.cage_y.bandwidth_Hz"),
+    (lambda d: d["channels"]["cage_y"].update(bandwidth_Hz="8 kHz"), "channels.cage_y.bandwidth_Hz"),
 ])
 def test_json_errors_name_file_and_field(tmp_path, mutate, where):
     cp, jp = _write(tmp_path)
@@ -58,6 +60,26 @@ def test_json_errors_name_file_and_field(tmp_path, mutate, where):
         R.read_recording_set(tmp_path)
     msg = str(e.value)
     assert str(jp.name) in msg and where in msg
+
+
+def test_stated_bandwidth_is_read_and_used_only_when_common(tmp_path):
+    """``bandwidth_Hz`` per channel is read; the set's cut-off is the stated one only when every
+    standard channel of every run states the same value (the roll-off model filters all
+    channels with one cut-off); otherwise a warning names why and the cut-off is profiled."""
+    from bearing_model.diagnosis.bandwidth import stated_cutoff
+
+    cp, jp = _write(tmp_path)
+    assert stated_cutoff(R.read_recording_set(tmp_path)) == (None, None)
+    _edit_json(jp, lambda d: d["channels"]["cage_y"].update(bandwidth_Hz=8000.0))
+    runs = R.read_recording_set(tmp_path)
+    assert runs[0].bandwidth_hz == {"cage_y": 8000.0}
+    fc, warn = stated_cutoff(runs)
+    assert fc is None and "not stated for 1 channel" in warn and "run1:cage_speed" in warn
+    _edit_json(jp, lambda d: d["channels"].update(cage_speed={"unit": "rad/s", "bandwidth_Hz": 8000.0}))
+    assert stated_cutoff(R.read_recording_set(tmp_path)) == (8000.0, None)
+    _edit_json(jp, lambda d: d["channels"]["cage_speed"].update(bandwidth_Hz=5000.0))
+    fc, warn = stated_cutoff(R.read_recording_set(tmp_path))
+    assert fc is None and "differ (5000-8000 Hz)" in warn
 
 
 def test_kn_key_names_accepted_key(tmp_path):

@@ -413,3 +413,20 @@ def test_after_prediction_drops_the_groups_the_training_points_contradict():
     out2, dropped2 = drop_contradicted(points, Calibration(), {k: np.where(np.arange(5) == 2, v, 0.0)
                                                               for k, v in extra.items()})
     assert dropped2 == [] and out2["h"][2] == -0.5
+
+
+def test_stated_bandwidth_is_applied_not_profiled(tmp_path, monkeypatch):
+    """A recording that states its sensors' cut-off (``bandwidth_Hz``): the depth is fitted
+    through that roll-off. At the true 8 kHz it is within 5 % of the truth, as the profile's;
+    a cut-off stated twice too high models less attenuation, so the depth comes out lower
+    (between the plain fit's and the true one)."""
+    plain, _, _, points, cal = _fit(tmp_path, monkeypatch, 8000.0)
+    fit, extra = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache", stated_hz=8000.0)
+    assert fit.sensor_cutoff_hz == 8000.0 and fit.sensor_cutoff_stated
+    assert abs(fit.theta / TRUE_DEPTH - 1.0) < 0.05
+    assert fit.interval[0] < TRUE_DEPTH < fit.interval[1]
+    assert fit.delta_bic == plain.delta_bic
+    d = fit.to_dict()["sensor_roll_off"]
+    assert d == {"profiled": False, "stated": True, "cutoff_Hz": 8000.0}
+    high, _ = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache", stated_hz=16000.0)
+    assert plain.theta < high.theta < fit.theta

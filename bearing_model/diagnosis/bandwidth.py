@@ -134,8 +134,40 @@ def _cutoff(u: float) -> float | None:
     return None if u == 0.0 else 1.0 / u
 
 
+def stated_cutoff(runs) -> tuple[float | None, str | None]:
+    """The sensor cut-off [Hz] the recording set states (``channels.<name>.bandwidth_Hz``), and a
+    warning when it states one that cannot be used.
+
+    The roll-off model filters every channel with one first-order cut-off, so a stated value is
+    used only when every standard channel of every run states it and all values are equal
+    (relative difference below 1e-9). Otherwise the cut-off is profiled as when none is stated,
+    and, if some channels state one, the warning says so. Returns (cut-off or None, warning
+    or None)."""
+    from .recording import STANDARD_CHANNELS
+
+    vals, missing = set(), []
+    for r in runs:
+        for ch in r.channels:
+            if ch not in STANDARD_CHANNELS:
+                continue
+            if ch in r.bandwidth_hz:
+                vals.add(float(r.bandwidth_hz[ch]))
+            else:
+                missing.append(f"{r.name}:{ch}")
+    if not vals:
+        return None, None
+    lo, hi = min(vals), max(vals)
+    if missing or hi - lo > 1e-9 * hi:
+        why = (f"not stated for {len(missing)} channel(s) (first: {missing[0]})" if missing
+               else f"stated values differ ({lo:g}-{hi:g} Hz)")
+        return None, (f"bandwidth_Hz {why}: the model filters every channel with one cut-off, so the sensor "
+                      f"cut-off is profiled with the named effect instead")
+    return hi, None
+
+
 def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located: set | None = None,
-                   cache_dir=None, progress=None, cells: set | None = None) -> tuple[Fit, dict]:
+                   cache_dir=None, progress=None, cells: set | None = None,
+                   stated_hz: float | None = None) -> tuple[Fit, dict]:
     """The named candidate ``fit`` (cell route) refitted with the sensor cut-off profiled
     (module doc). Returns the fit with ``theta``, ``interval`` and ``sensor_cutoff_hz`` set
     (the selection's scores kept) and ``extra``: label -> complex cell change of the fitted
@@ -143,8 +175,22 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     template cannot identify the cut-off (:func:`attenuable_chi2` below
     ``MIN_ATTENUABLE_CHI2``) ``fit`` is returned as it is (``sensor_cutoff_hz`` None).
     ``cells``: the profiles' chi^2 over those (point label, cell) only (the named effect's
-    signature cells, :func:`.catalogue.refit_on_signature`)."""
+    signature cells, :func:`.catalogue.refit_on_signature`). ``stated_hz``: the cut-off the
+    recording states (:func:`stated_cutoff`); it is applied as it is, not profiled, and
+    ``sensor_cutoff_stated`` is set on the returned fit."""
     eid = fit.id
+    if stated_hz is not None:
+        fp = filtered_points(points, eid, stated_hz, cache_dir)
+        g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
+        if compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta):
+            fp = filtered_points(points, eid, stated_hz, cache_dir)
+            g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
+        if progress:
+            progress(f"  sensor roll-off of the recording's stated {stated_hz:.0f} Hz applied with {eid}: "
+                     f"theta {g.theta:.3g}")
+        extra = {q.label: q.nom + change(q, eid, g.theta) - p.nom for p, q in zip(points, fp)}
+        return dataclasses.replace(fit, theta=g.theta, interval=g.interval, sensor_cutoff_hz=stated_hz,
+                                   sensor_cutoff_stated=True), extra
     s = attenuable_chi2(points, eid, fit.theta)
     if s < MIN_ATTENUABLE_CHI2:
         if progress:

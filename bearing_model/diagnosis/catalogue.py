@@ -459,6 +459,8 @@ class Fit:
     #: first-order sensor cut-off [Hz] profiled with theta (:mod:`.bandwidth`); inf: no roll-off
     #: fits better; None: not profiled
     sensor_cutoff_hz: float | None = None
+    #: True when ``sensor_cutoff_hz`` is the recording's stated bandwidth, applied, not profiled
+    sensor_cutoff_stated: bool = False
     #: model-form standard deviation of ln|theta| and the members' relative shifts (:mod:`.formerror`)
     form_log_sd: float | None = None
     form_shifts: dict = field(default_factory=dict)
@@ -536,7 +538,9 @@ class Fit:
                     "out_of_sample_null_p": None if self.oos_p is None else float(self.oos_p),
                     **({"null_gains": {k: list(v) for k, v in self.null_gains.items()}} if self.null_gains else {})}
                    if self.route == "signature" else {}),
-                **({"sensor_roll_off": {"profiled": True, "cutoff_Hz": (float(self.sensor_cutoff_hz)
+                **({"sensor_roll_off": {"profiled": not self.sensor_cutoff_stated,
+                                        "stated": self.sensor_cutoff_stated,
+                                        "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                                          if math.isfinite(self.sensor_cutoff_hz) else None)}}
                    if self.sensor_cutoff_hz is not None else {}),
                 **({"estimated_on_signature_cells": int(self.estimate_cells)}

@@ -201,6 +201,12 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     runs = read_recording_set(folder)
     say(f"read {len(runs)} runs from {folder}")
     warns = [w for r in runs for w in r.warnings]
+    from .bandwidth import stated_cutoff
+
+    cutoff_stated, w_bw = stated_cutoff(runs)
+    if w_bw:
+        warns.append(w_bw)
+        say(w_bw)
     points, w2 = prepare_points(runs, cache_dir=cache_dir, progress=say, workers=workers)
     warns += w2
     choose_roles(points)
@@ -264,7 +270,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                 say(f"  {best.id} estimated on its {sig.estimate_cells} signature cells of the training points: "
                     f"theta {sig.theta:.3g} (all cells: {best.theta:.3g}) {effect(best.id).unit}")
             named, extra = profile_cutoff(points, cal, sig, loc_pairs, cache_dir=cache_dir, progress=say,
-                                          cells=est_cells)
+                                          cells=est_cells, stated_hz=cutoff_stated)
             v = dataclasses.replace(v, fits=[named if f is best else f for f in v.fits])
         else:
             extra = extra_for(points, best.id, best.theta)

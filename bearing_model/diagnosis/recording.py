@@ -50,6 +50,9 @@ class Run:
         meta: the parsed JSON document.
         conditions: the ``conditions`` object (rpm, N, K as the key suffixes say).
         noise_rms: channel -> stated noise RMS (SI) where given.
+        bandwidth_hz: channel -> stated sensor cut-off [Hz] where given (``bandwidth_Hz``: the
+            -3 dB frequency of a first-order low-pass of the sensor chain; an extension of the
+            format, read by :mod:`.bandwidth`).
         warnings: tolerated departures, reported.
     """
 
@@ -60,6 +63,7 @@ class Run:
     meta: dict
     conditions: dict
     noise_rms: dict = field(default_factory=dict)
+    bandwidth_hz: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
     csv_path: Path | None = None
     json_path: Path | None = None
@@ -141,6 +145,8 @@ def _validate_json(path: Path, doc: dict) -> None:
             raise _err(path, f"channels.{name}.unit", f"expected {STANDARD_CHANNELS[name]!r}, got {d['unit']!r}")
         if "noise_rms" in d:
             _num(path, f"channels.{name}.noise_rms", d["noise_rms"], 0.0)
+        if "bandwidth_Hz" in d:
+            _num(path, f"channels.{name}.bandwidth_Hz", d["bandwidth_Hz"], 0.0, None, lo_open=True)
     if "uniform_sampling" in doc and not isinstance(doc["uniform_sampling"], bool):
         raise _err(path, "uniform_sampling", f"true or false expected, got {doc['uniform_sampling']!r}")
 
@@ -253,8 +259,9 @@ def read_run(json_path: str | Path, csv_path: str | Path | None = None) -> Run:
             unknown[name] = col
             warnings.append(f"{cp.name}: column '{name}' is not a standard channel; kept, not used")
     noise = {k: float(v["noise_rms"]) for k, v in chans_doc.items() if "noise_rms" in v}
+    bandwidth = {k: float(v["bandwidth_Hz"]) for k, v in chans_doc.items() if "bandwidth_Hz" in v}
     return Run(name=jp.stem, t=t, channels=channels, unknown=unknown, meta=doc, conditions=dict(doc["conditions"]),
-               noise_rms=noise, warnings=warnings, csv_path=cp, json_path=jp)
+               noise_rms=noise, bandwidth_hz=bandwidth, warnings=warnings, csv_path=cp, json_path=jp)
 
 
 def read_recording_set(folder: str | Path) -> list[Run]:

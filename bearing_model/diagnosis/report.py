@@ -189,7 +189,10 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   f"{ck['evidence_before']:.1f})"
                   + (f"; with the 'after' prediction {res['located_after_fit']} do." if res.get("located_after_fit")
                      is not None else "."), ""]
-        if ro:
+        if ro and ro.get("stated"):
+            L += [f"Sensor roll-off: the recordings' stated bandwidth, a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz, "
+                  "is applied to the model (not profiled); the value above and the 'after' columns include it.", ""]
+        elif ro:
             L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
                   + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "
                      "'after' columns include it." if ro["cutoff_Hz"] else "no roll-off fits best."), ""]
