@@ -1,6 +1,14 @@
-"""Sensor bandwidth: a first-order roll-off of unknown cut-off, profiled with the named effect.
+"""Sensor bandwidth: a first-order roll-off, stated by the recording or profiled with the named effect.
 
-The recording format states no sensor bandwidth, and a sensor's low-pass attenuates the
+Stated. A recording may give ``bandwidth_Hz`` in a channel's entry (an extension of the
+format that this tool reads). When every standard channel of every run states the same value
+(:func:`stated_cutoff`), the named effect is fitted through that roll-off, and the sections
+below do not apply. Measured on the 12 race defects of the blind sets 104000-114000: the
+profiled cut-off came out at 5.7-10.9 kHz for the truth's 8 kHz, and the depth error followed
+it (Spearman rho -0.91; RMS 8.5 %, 7 of 12 intervals covering). With 8 kHz stated the RMS is
+2.7 % and 11 of 12 intervals cover (benchmarks/DIAGNOSIS_RESULTS.md).
+
+Profiled. The recording format states no sensor bandwidth, and a sensor's low-pass attenuates the
 high-frequency cells: the accelerometers' 2-8 kHz band, their envelope of the 2-10 kHz band
 (:mod:`.features`), the ball-pass orders at high speed. An effect estimated from those cells
 comes out low by the attenuation. On the benchmark (truth sensors: first-order low-pass at
