@@ -150,14 +150,10 @@ def stated_cutoff(runs) -> tuple[float | None, str | None]:
     used only when every standard channel of every run states it and all values are equal
     (relative difference below 1e-9). Otherwise the cut-off is profiled as when none is stated,
     and, if some channels state one, the warning says so. Returns (cut-off or None, warning
-    or None)."""
-    from .recording import STANDARD_CHANNELS
-
+    or None). ``Run.channels`` holds the standard channels only (the others are ``unknown``)."""
     vals, missing = set(), []
     for r in runs:
         for ch in r.channels:
-            if ch not in STANDARD_CHANNELS:
-                continue
             if ch in r.bandwidth_hz:
                 vals.add(float(r.bandwidth_hz[ch]))
             else:
@@ -171,6 +167,22 @@ def stated_cutoff(runs) -> tuple[float | None, str | None]:
         return None, (f"bandwidth_Hz {why}: the model filters every channel with one cut-off, so the sensor "
                       f"cut-off is profiled with the named effect instead")
     return hi, None
+
+
+def _fit_at_cutoff(points, cal, fit: Fit, fc: float, located, cells, cache_dir):
+    """``fit``'s candidate refitted through a first-order roll-off at ``fc`` [Hz], with one
+    secant step at the new theta (as refine_candidate: a template rung there, if none is near).
+    Returns the fit, the filtered points it was made on, whether the step added a rung (the
+    profiles on the old rungs are then stale) and ``extra`` (label -> complex cell change of
+    the fitted model, effect and roll-off, against the nominal cells ``p.nom``)."""
+    fp = filtered_points(points, fit.id, fc, cache_dir)
+    g = fit_candidate(fp, cal, fit.id, fit.signature_hits, located, cells=cells)
+    stepped = compute_templates(points, fit.id, cache_dir=cache_dir, theta_ref=g.theta)
+    if stepped:
+        fp = filtered_points(points, fit.id, fc, cache_dir)
+        g = fit_candidate(fp, cal, fit.id, fit.signature_hits, located, cells=cells)
+    extra = {q.label: q.nom + change(q, fit.id, g.theta) - p.nom for p, q in zip(points, fp)}
+    return g, fp, stepped, extra
 
 
 def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located: set | None = None,
@@ -188,15 +200,10 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     ``sensor_cutoff_stated`` is set on the returned fit."""
     eid = fit.id
     if stated_hz is not None:
-        fp = filtered_points(points, eid, stated_hz, cache_dir)
-        g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
-        if compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta):
-            fp = filtered_points(points, eid, stated_hz, cache_dir)
-            g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
+        g, _, _, extra = _fit_at_cutoff(points, cal, fit, stated_hz, located, cells, cache_dir)
         if progress:
             progress(f"  sensor roll-off of the recording's stated {stated_hz:.0f} Hz applied with {eid}: "
                      f"theta {g.theta:.3g}")
-        extra = {q.label: q.nom + change(q, eid, g.theta) - p.nom for p, q in zip(points, fp)}
         return dataclasses.replace(fit, theta=g.theta, interval=g.interval, sensor_cutoff_hz=stated_hz,
                                    sensor_cutoff_stated=True), extra
     s = attenuable_chi2(points, eid, fit.theta)
@@ -239,17 +246,12 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
                  + f" (chi^2 {float(np.min(profiles[u_best][1])):.1f} against {float(np.min(profiles[0.0][1])):.1f} without)")
     if fc is None:
         return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), extra_for(points, eid, fit.theta)
-    fp = filtered_points(points, eid, fc, cache_dir)
-    g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
-    # one secant step at the new theta (as refine_candidate): a rung there, if none is near
-    if compute_templates(points, eid, cache_dir=cache_dir, theta_ref=g.theta):
-        fp = filtered_points(points, eid, fc, cache_dir)
-        g = fit_candidate(fp, cal, eid, fit.signature_hits, located, cells=cells)
+    g, fp, stepped, extra = _fit_at_cutoff(points, cal, fit, fc, located, cells, cache_dir)
+    if stepped:
         profiles[u_best] = _profile(fp, cal, eid, cells=cells)
     # theta's interval carries the cut-off's uncertainty: the profile of min over fc
     grid = np.unique(np.concatenate([pr[0] for pr in profiles.values()]))
     env = np.min([np.interp(grid, *pr) for pr in profiles.values()], axis=0)
     lo, hi = profile_interval(grid, env, float(env.min()) + 2.71 * g.overdispersion)
     interval = (min(lo, g.interval[0]), max(hi, g.interval[1]))
-    extra = {q.label: q.nom + change(q, eid, g.theta) - p.nom for p, q in zip(points, fp)}
     return dataclasses.replace(fit, theta=g.theta, interval=interval, sensor_cutoff_hz=fc), extra
