@@ -48,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None,
                     help="run the cases as a study on a local pool of this many processes (resumable)")
     ap.add_argument("--scheduler", default=None, help="run the cases as a study on this Dask scheduler (tcp://...)")
+    ap.add_argument("--state-bandwidth", action="store_true",
+                    help="the recordings state the sensors' cut-off (bandwidth_Hz), as a rig with documented "
+                         "sensors would; the sensor filter is then no longer a concealed form difference")
     ap.add_argument("--retry-failed", action="store_true",
                     help="with --workers or --scheduler: on resume, run the cases that failed before again")
     a = ap.parse_args(argv)
@@ -79,7 +82,7 @@ def main(argv=None) -> int:
         (out / "rows.jsonl").write_text("")
     t0 = time.time()
     rows = run_benchmark(cases, out, cache_dir=a.cache, report=a.report, workers=a.workers, scheduler=a.scheduler,
-                         retry_failed=a.retry_failed)
+                         retry_failed=a.retry_failed, state_bandwidth=a.state_bandwidth)
     table = format_table(rows)
     print()
     print(table)

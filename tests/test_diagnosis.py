@@ -62,24 +62,53 @@ def test_json_errors_name_file_and_field(tmp_path, mutate, where):
     assert str(jp.name) in msg and where in msg
 
 
-def test_stated_bandwidth_is_read_and_used_only_when_common(tmp_path):
-    """``bandwidth_Hz`` per channel is read; the set's cut-off is the stated one only when every
-    standard channel of every run states the same value (the roll-off model filters all
-    channels with one cut-off); otherwise a warning names why and the cut-off is profiled."""
-    from bearing_model.diagnosis.bandwidth import stated_cutoff
+def test_stated_bandwidth_is_read_and_complete_only_when_every_channel_states_it(tmp_path):
+    """``bandwidth_Hz`` per channel is read into ``Run.bandwidth_hz``. The set is "stated"
+    (no cut-off profiled) only when every standard channel of every run states one, equal or
+    not (each is applied to its own channel); when only some do, a note counts them and
+    names the first without one."""
+    from bearing_model.diagnosis.bandwidth import stated_bandwidth
 
     cp, jp = _write(tmp_path)
-    assert stated_cutoff(R.read_recording_set(tmp_path)) == (None, None)
+    assert stated_bandwidth(R.read_recording_set(tmp_path)) == (False, None)
     _edit_json(jp, lambda d: d["channels"]["cage_y"].update(bandwidth_Hz=8000.0))
     runs = R.read_recording_set(tmp_path)
     assert runs[0].bandwidth_hz == {"cage_y": 8000.0}
-    fc, warn = stated_cutoff(runs)
-    assert fc is None and "not stated for 1 channel" in warn and "run1:cage_speed" in warn
-    _edit_json(jp, lambda d: d["channels"].update(cage_speed={"unit": "rad/s", "bandwidth_Hz": 8000.0}))
-    assert stated_cutoff(R.read_recording_set(tmp_path)) == (8000.0, None)
-    _edit_json(jp, lambda d: d["channels"]["cage_speed"].update(bandwidth_Hz=5000.0))
-    fc, warn = stated_cutoff(R.read_recording_set(tmp_path))
-    assert fc is None and "differ (5000-8000 Hz)" in warn
+    complete, note = stated_bandwidth(runs)
+    assert not complete and "stated for 1 of 2 channels" in note and "not for run1:cage_speed" in note
+    _edit_json(jp, lambda d: d["channels"].update(cage_speed={"unit": "rad/s", "bandwidth_Hz": 5000.0}))
+    runs = R.read_recording_set(tmp_path)
+    assert runs[0].bandwidth_hz == {"cage_y": 8000.0, "cage_speed": 5000.0}
+    assert stated_bandwidth(runs) == (True, None)
+
+
+def test_stated_bandwidth_filters_the_model_run_per_channel():
+    """An engine run is compared through each channel's stated cut-off: a stated channel's
+    tone is attenuated by the closed-form gain of the bilinear first-order low-pass,
+    |H| = 1 / sqrt(1 + (f_w / fc)^2) with the warped frequency f_w = (fs / pi) tan(pi f / fs),
+    a channel without one is left as it is, and a profiled cut-off reaches only the channels
+    that state none."""
+    from bearing_model.diagnosis.compare import _sim_features
+
+    fs, n, f0 = 50000.0, 4000, 5000.0
+    t = np.arange(n) / fs
+    tone = np.sin(2 * np.pi * f0 * t)
+    ch = {"t": t, "cage_speed": np.full(n, 400.0), "shaft_speed": np.full(n, 1047.0),
+          "outer_ring_accel_y": tone.copy(), "outer_ring_accel_z": tone.copy(), "_status": "ok"}
+
+    def band_rms(fsx, name):
+        return abs(fsx.value[(name, "stationary", "band:2000-8000Hz")])
+
+    def gain(fc):
+        return 1.0 / math.sqrt(1.0 + (fs / math.pi * math.tan(math.pi * f0 / fs) / fc) ** 2)
+
+    plain = _sim_features(ch, 9)
+    one = _sim_features(ch, 9, stated_hz={"outer_ring_accel_y": 5000.0})
+    assert band_rms(one, "outer_ring_accel_y") / band_rms(plain, "outer_ring_accel_y") == pytest.approx(gain(5000.0), rel=0.01)
+    assert band_rms(one, "outer_ring_accel_z") == band_rms(plain, "outer_ring_accel_z")
+    both = _sim_features(ch, 9, cutoff_hz=2500.0, stated_hz={"outer_ring_accel_y": 5000.0})
+    assert band_rms(both, "outer_ring_accel_y") == band_rms(one, "outer_ring_accel_y")
+    assert band_rms(both, "outer_ring_accel_z") / band_rms(plain, "outer_ring_accel_z") == pytest.approx(gain(2500.0), rel=0.01)
 
 
 def test_kn_key_names_accepted_key(tmp_path):

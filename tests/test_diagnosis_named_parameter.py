@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from bearing_model.diagnosis import catalogue, compare, formerror
-from bearing_model.diagnosis.bandwidth import profile_cutoff
+from bearing_model.diagnosis.bandwidth import profile_cutoff, stated_bandwidth
 from bearing_model.diagnosis.formerror import member_shifts, widen_for_form
 from bearing_model.parameters import BearingSpec
 from bearing_model.diagnosis.recording import read_recording_set
@@ -415,18 +415,58 @@ def test_after_prediction_drops_the_groups_the_training_points_contradict():
     assert dropped2 == [] and out2["h"][2] == -0.5
 
 
-def test_stated_bandwidth_is_applied_not_profiled(tmp_path, monkeypatch):
-    """A recording that states its sensors' cut-off (``bandwidth_Hz``): the depth is fitted
-    through that roll-off. At the true 8 kHz it is within 5 % of the truth, as the profile's;
-    a cut-off stated twice too high models less attenuation, so the depth comes out lower
-    (between the plain fit's and the true one)."""
-    plain, _, _, points, cal = _fit(tmp_path, monkeypatch, 8000.0)
-    fit, extra = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache", stated_hz=8000.0)
-    assert fit.sensor_cutoff_hz == 8000.0 and fit.sensor_cutoff_stated
+def _stated_fit(tmp_path, monkeypatch, stated_hz, stated_on=None):
+    """The recording of :func:`_fit` (sensors at 8 kHz) with ``stated_hz`` stated on the channels
+    ``stated_on`` (every one if None)."""
+    monkeypatch.setattr(compare, "simulate_channels", _fake_channels)
+    monkeypatch.setattr(catalogue, "simulate_channels", _fake_channels)
+    monkeypatch.setattr(formerror, "simulate_channels", _fake_channels)
+    folder = tmp_path / f"rec{stated_hz:.0f}{'' if stated_on is None else '-'.join(stated_on)}"
+    spec = BearingSpec().replace(**{"imperfections.outer_defect_depth": TRUE_DEPTH})
+    write_recording(folder, _fake_channels, spec, 8000.0, np.random.default_rng(7), stated_hz=stated_hz,
+                    stated_on=stated_on)
+    runs = read_recording_set(folder)
+    assert stated_bandwidth(runs)[0] == (stated_on is None)
+    points, _ = compare.prepare_points(runs, cache_dir=tmp_path / "cache")
+    compare.choose_roles(points)
+    cal = compare.calibrate(points)
+    catalogue.compute_templates(points, "race_defect", cache_dir=tmp_path / "cache")
+    return catalogue.fit_candidate(points, cal, "race_defect"), points, cal
+
+
+def test_stated_bandwidth_is_in_the_model_not_profiled(tmp_path, monkeypatch):
+    """A recording that states its sensors' cut-off (``bandwidth_Hz``): the nominal run and the
+    templates are seen through that roll-off from the start, so the plain fit (no profiling)
+    recovers the depth within 5 % with an interval that covers it, where the same recording
+    without the statement is low by the carriers' attenuation; ``profile_cutoff`` then keeps
+    the fit and records the stated cut-off. A cut-off stated twice too high models less
+    attenuation, so the depth comes out lower (between the unstated plain fit and the truth)."""
+    unstated, _, _, _, _ = _fit(tmp_path, monkeypatch, 8000.0)
+    fit, points, cal = _stated_fit(tmp_path, monkeypatch, 8000.0)
     assert abs(fit.theta / TRUE_DEPTH - 1.0) < 0.05
     assert fit.interval[0] < TRUE_DEPTH < fit.interval[1]
-    assert fit.delta_bic == plain.delta_bic
-    d = fit.to_dict()["sensor_roll_off"]
-    assert d == {"profiled": False, "stated": True, "cutoff_Hz": 8000.0}
-    high, _ = profile_cutoff(points, cal, plain, cache_dir=tmp_path / "cache", stated_hz=16000.0)
-    assert plain.theta < high.theta < fit.theta
+    assert unstated.theta / TRUE_DEPTH < 0.85
+    kept, extra = profile_cutoff(points, cal, fit, cache_dir=tmp_path / "cache", stated=True)
+    assert kept.theta == fit.theta and kept.interval == fit.interval and kept.delta_bic == fit.delta_bic
+    assert kept.sensor_cutoff_hz == 8000.0 and kept.sensor_cutoff_stated
+    assert kept.to_dict()["sensor_roll_off"] == {"profiled": False, "stated": True, "cutoff_Hz": 8000.0,
+                                                 "stated_range_Hz": [8000.0, 8000.0]}
+    for p in points:  # the fitted change is the plain template's at theta (no roll-off added on top)
+        np.testing.assert_allclose(extra[p.label], catalogue.change(p, "race_defect", fit.theta))
+    high, _, _ = _stated_fit(tmp_path, monkeypatch, 16000.0)
+    assert unstated.theta < high.theta < fit.theta
+
+
+def test_partly_stated_bandwidth_profiles_only_the_other_channels(tmp_path, monkeypatch):
+    """Only the accelerometers state their cut-off (8 kHz): they are modelled through it, and the
+    race defect's cells, all on them, leave the roll-off of the other channels nothing to
+    identify: it is not profiled (attenuable chi^2 0), and the depth is the fully stated one's."""
+    from bearing_model.diagnosis.bandwidth import attenuable_chi2
+
+    acc = ("outer_ring_accel_y", "outer_ring_accel_z")
+    fit, points, cal = _stated_fit(tmp_path, monkeypatch, 8000.0, stated_on=acc)
+    full, _, _ = _stated_fit(tmp_path, monkeypatch, 8000.0)
+    assert attenuable_chi2(points, "race_defect", fit.theta) == 0.0
+    kept, _ = profile_cutoff(points, cal, fit, cache_dir=tmp_path / "cache")
+    assert kept.sensor_cutoff_hz is None and kept.theta == fit.theta
+    assert fit.theta == pytest.approx(full.theta, rel=0.02)

@@ -1,12 +1,19 @@
 """Sensor bandwidth: a first-order roll-off, stated by the recording or profiled with the named effect.
 
 Stated. A recording may give ``bandwidth_Hz`` in a channel's entry (an extension of the
-format that this tool reads). When every standard channel of every run states the same value
-(:func:`stated_cutoff`), the named effect is fitted through that roll-off, and the sections
-below do not apply. Measured on the 12 race defects of the blind sets 104000-114000: the
-profiled cut-off came out at 5.7-10.9 kHz for the truth's 8 kHz, and the depth error followed
-it (Spearman rho -0.91; RMS 8.5 %, 7 of 12 intervals covering). With 8 kHz stated the RMS is
-2.7 % and 11 of 12 intervals cover (benchmarks/DIAGNOSIS_RESULTS.md).
+format that this tool reads). Every engine run compared with that channel of that run is seen
+through the stated first-order roll-off (:func:`.compare._sim_features` with
+:func:`.compare.run_bandwidth`): the nominal model and its form ensemble, the effects'
+templates, the chaos re-runs, the null replicates' sensors and the form members, so the
+calibration, the located cells and both routes compare like with like, and the
+whole-signature route's roll-off allowance is left out on those channels. When every
+standard channel of every run states one (:func:`stated_bandwidth`), no cut-off is profiled
+and the sections below do not apply; when only some do, the profiled cut-off applies to the
+others alone. Measured on the 12 race defects of the blind sets 104000-114000: the profiled
+cut-off came out at 5.7-10.9 kHz for the truth's 8 kHz, and the depth error followed it
+(Spearman rho -0.91; RMS 8.5 %, 7 of 12 intervals covering). With 8 kHz stated and applied
+to the named effect's fit alone (the first version, d0fd504) the RMS was 2.7 % and 11 of 12
+intervals covered (benchmarks/DIAGNOSIS_RESULTS.md).
 
 Profiled. The recording format states no sensor bandwidth, and a sensor's low-pass attenuates the
 high-frequency cells: the accelerometers' 2-8 kHz band, their envelope of the 2-10 kHz band
@@ -85,9 +92,10 @@ import numpy as np
 
 from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, profile_interval,
                         value_change)
-from .compare import Calibration, PointData, _sim_features, _vector, run_noise, scored_mask
+from .compare import Calibration, PointData, _sim_features, _vector, run_bandwidth, run_noise, scored_mask
 
-__all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points"]
+__all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points",
+           "stated_bandwidth", "stated_range"]
 
 MIN_CUTOFF_HZ = 5000.0  #: lowest sensor cut-off profiled [Hz] (= the signature null's lowest)
 N_GRID = 9              #: coarse grid points in 1/fc, from 0 to 1/MIN_CUTOFF_HZ
@@ -108,6 +116,7 @@ def attenuable_chi2(points: list[PointData], eid: str, theta: float) -> float:
         d = value_change(p, eid, theta)
         var = p.sig_meas ** 2 + p.sig_form ** 2
         a = 1.0 - 1.0 / np.sqrt(1.0 + (_cell_freq(p) / MIN_CUTOFF_HZ) ** 2)
+        a[np.array([c[0] in run_bandwidth(p) for c in p.cells], bool)] = 0.0  # a stated cut-off is not profiled
         ok = scored_mask(p) & (var > 0)
         s += float(np.sum((a[ok] * d[ok]) ** 2 / var[ok]))
     return s
@@ -123,7 +132,8 @@ def filtered_points(points: list[PointData], eid: str, cutoff_hz: float | None, 
         return points
     out = []
     for p in points:
-        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz, run_noise(p)), p.cells)
+        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz, run_noise(p), run_bandwidth(p)),
+                      p.cells)
         q = dataclasses.replace(p, nom=nom, templates={}, template_ref={})
         rungs = []
         for th, _ in p.templates[eid]:
@@ -142,31 +152,36 @@ def _cutoff(u: float) -> float | None:
     return None if u == 0.0 else 1.0 / u
 
 
-def stated_cutoff(runs) -> tuple[float | None, str | None]:
-    """The sensor cut-off [Hz] the recording set states (``channels.<name>.bandwidth_Hz``), and a
-    warning when it states one that cannot be used.
+def stated_bandwidth(runs) -> tuple[bool, str | None]:
+    """Whether every standard channel of every run states its sensor cut-off
+    (``channels.<name>.bandwidth_Hz``), and a note when only some do.
 
-    The roll-off model filters every channel with one first-order cut-off, so a stated value is
-    used only when every standard channel of every run states it and all values are equal
-    (relative difference below 1e-9). Otherwise the cut-off is profiled as when none is stated,
-    and, if some channels state one, the warning says so. Returns (cut-off or None, warning
-    or None). ``Run.channels`` holds the standard channels only (the others are ``unknown``)."""
-    vals, missing = set(), []
+    A stated cut-off is applied to every engine run compared with that channel of that run
+    (:func:`.compare._sim_features`, :func:`.compare.run_bandwidth`): the nominal model, its
+    form ensemble, the templates, the chaos re-runs and the null replicates. When every channel
+    states one, no cut-off is profiled (:func:`profile_cutoff` with ``stated``); when only some
+    do, the cut-off of the others is profiled with the named effect, and the note says so.
+    ``Run.channels`` holds the standard channels only (the others are ``unknown``)."""
+    stated, missing = 0, []
     for r in runs:
         for ch in r.channels:
             if ch in r.bandwidth_hz:
-                vals.add(float(r.bandwidth_hz[ch]))
+                stated += 1
             else:
                 missing.append(f"{r.name}:{ch}")
-    if not vals:
-        return None, None
-    lo, hi = min(vals), max(vals)
-    if missing or hi - lo > 1e-9 * hi:
-        why = (f"not stated for {len(missing)} channel(s) (first: {missing[0]})" if missing
-               else f"stated values differ ({lo:g}-{hi:g} Hz)")
-        return None, (f"bandwidth_Hz {why}: the model filters every channel with one cut-off, so the sensor "
-                      f"cut-off is profiled with the named effect instead")
-    return hi, None
+    if not stated:
+        return False, None
+    if missing:
+        return False, (f"bandwidth_Hz stated for {stated} of {stated + len(missing)} channels (not for {missing[0]}"
+                       f"{f' and {len(missing) - 1} more' if len(missing) > 1 else ''}): the stated ones are modelled "
+                       "through their cut-off, the others' cut-off is profiled with the named effect")
+    return True, None
+
+
+def stated_range(points: list[PointData]) -> tuple[float, float] | None:
+    """The lowest and highest cut-off [Hz] the points' recordings state (None: none stated)."""
+    vals = [v for p in points for v in run_bandwidth(p).values()]
+    return (min(vals), max(vals)) if vals else None
 
 
 def _fit_at_cutoff(points, cal, fit: Fit, fc: float, located, cells, cache_dir):
@@ -187,7 +202,7 @@ def _fit_at_cutoff(points, cal, fit: Fit, fc: float, located, cells, cache_dir):
 
 def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located: set | None = None,
                    cache_dir=None, progress=None, cells: set | None = None,
-                   stated_hz: float | None = None) -> tuple[Fit, dict]:
+                   stated: bool = False) -> tuple[Fit, dict]:
     """The named candidate ``fit`` (cell route) refitted with the sensor cut-off profiled
     (module doc). Returns the fit with ``theta``, ``interval`` and ``sensor_cutoff_hz`` set
     (the selection's scores kept) and ``extra``: label -> complex cell change of the fitted
@@ -195,17 +210,19 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     template cannot identify the cut-off (:func:`attenuable_chi2` below
     ``MIN_ATTENUABLE_CHI2``) ``fit`` is returned as it is (``sensor_cutoff_hz`` None).
     ``cells``: the profiles' chi^2 over those (point label, cell) only (the named effect's
-    signature cells, :func:`.catalogue.refit_on_signature`). ``stated_hz``: the cut-off the
-    recording states (:func:`stated_cutoff`); it is applied as it is, not profiled, and
-    ``sensor_cutoff_stated`` is set on the returned fit."""
+    signature cells, :func:`.catalogue.refit_on_signature`). ``stated``: every channel states
+    its bandwidth (:func:`stated_bandwidth`); ``fit`` was then made through those roll-offs
+    already and is returned with ``sensor_cutoff_stated`` and the stated range set (the
+    common cut-off as ``sensor_cutoff_hz``, NaN when the channels state different ones).
+    When only some channels state one, the profiled cut-off applies to the others."""
     eid = fit.id
-    if stated_hz is not None:
-        g, _, _, extra = _fit_at_cutoff(points, cal, fit, stated_hz, located, cells, cache_dir)
+    if stated:
+        lo, hi = stated_range(points)
         if progress:
-            progress(f"  sensor roll-off of the recording's stated {stated_hz:.0f} Hz applied with {eid}: "
-                     f"theta {g.theta:.3g}")
-        return dataclasses.replace(fit, theta=g.theta, interval=g.interval, sensor_cutoff_hz=stated_hz,
-                                   sensor_cutoff_stated=True), extra
+            progress(f"  sensor roll-off: the recordings' stated bandwidth ({lo:.0f}" + (f"-{hi:.0f}" if hi > lo else "")
+                     + f" Hz) is in the model, not profiled with {eid}")
+        return dataclasses.replace(fit, sensor_cutoff_hz=hi if hi == lo else math.nan, sensor_cutoff_stated=True,
+                                   sensor_cutoff_stated_range=(lo, hi)), extra_for(points, eid, fit.theta)
     s = attenuable_chi2(points, eid, fit.theta)
     if s < MIN_ATTENUABLE_CHI2:
         if progress:

@@ -384,14 +384,17 @@ def matched_filter_z(s: np.ndarray, t: np.ndarray, var: np.ndarray) -> float:
 
 
 def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers: int | None = None,
-                  truth_runs: list | None = None) -> dict:
+                  truth_runs: list | None = None, state_bandwidth: bool = False) -> dict:
     """Write the recording set of ``case`` to ``folder``; return its truth and C1-C4 record.
 
     ``workers`` > 1 computes the truth, nominal and null runs, and the C4 oracle's nominal
     form ensemble, on that many processes (:func:`.simcache.prefetch`); the record does not
     depend on it. ``truth_runs``: a list that receives, per point in the order of the
     recording's runs, the truth's engine runs (with, without the effect; their channels, before
-    the sensors) for :func:`oracle_heldout`."""
+    the sensors) for :func:`oracle_heldout`. ``state_bandwidth``: every channel's entry states
+    the truth's sensor cut-off (``bandwidth_Hz``: ``SENSOR_CUTOFF_HZ``), as a rig whose sensor
+    chain is documented would; the sensor filtering is then no longer a concealed form
+    difference (the recordings are otherwise the same)."""
     rng = np.random.default_rng(case.seed)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -520,7 +523,8 @@ def generate_case(case: CaseSpec, folder, cache_dir=None, progress=None, workers
             zor += zz
         cond = {"shaft_speed_rpm": rad_s_to_rpm(op.shaft_speed), "axial_load_N": op.axial_load,
                 "radial_load_N": op.radial_load, "ambient_temperature_K": 98.15, "atmosphere": "N2"}
-        info = {ch: {"sensor": "benchmark", "noise_rms": noise[ch]} for ch in out}
+        info = {ch: {"sensor": "benchmark", "noise_rms": noise[ch],
+                     **({"bandwidth_Hz": SENSOR_CUTOFF_HZ} if state_bandwidth else {})} for ch in out}
         write_run(folder, f"run{k + 1:02d}_{int(rad_s_to_rpm(op.shaft_speed))}rpm_{int(op.axial_load)}N", t, out,
                   cond, info, notes=f"benchmark case (truth hidden in {folder.name}_truth.json)")
     c2_main = c2_main_ratio(sync_pt, form_pt) if case.effect is not None else (None, None)
@@ -595,7 +599,7 @@ def _expected(rec) -> str:
     return rec["effect"] if rec["C4"] else "none"
 
 
-def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False) -> dict:
+def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False, state_bandwidth: bool = False) -> dict:
     """Generate, diagnose and score one case; returns its row (a ``skipped`` row if the truth
     model could not produce it). Writes ``<work>/<case>`` (recordings), ``<case>_truth.json``
     and ``<case>_out`` (verdict, report)."""
@@ -607,7 +611,8 @@ def run_case(case: CaseSpec, work_dir, cache_dir=None, report: bool = False) -> 
     folder = work / case.name
     truth_runs: list = []
     try:
-        rec = generate_case(case, folder, cache_dir, progress=None, truth_runs=truth_runs)
+        rec = generate_case(case, folder, cache_dir, progress=None, truth_runs=truth_runs,
+                            state_bandwidth=state_bandwidth)
     except CaseFailed as e:
         return {"name": case.name, "seed": case.seed, "effect": case.effect, "theta": case.theta, "skipped": str(e)}
     (work / f"{case.name}_truth.json").write_text(json.dumps(rec, indent=1, default=float))
@@ -680,17 +685,19 @@ def study_point(params) -> tuple[dict, None]:
     """Point function for the study runner (``model = "bearing_model.diagnosis.benchmark:study_point"``):
     one case from ``case.name``, ``case.seed``, ``case.effect`` ("" for a control),
     ``case.theta`` and ``case.ops`` (JSON list of [rpm, axial N, radial N]), with
-    ``bench.work_dir`` and ``bench.cache_dir`` ("" for the default)."""
+    ``bench.work_dir`` and ``bench.cache_dir`` ("" for the default), ``bench.state_bandwidth``
+    (optional: the recordings state the sensor cut-off, :func:`generate_case`)."""
     eff = params["case.effect"] or None
     ops = tuple(tuple(o) for o in json.loads(params["case.ops"])) if params.get("case.ops") else DEFAULT_OPS
     case = CaseSpec(str(params["case.name"]), int(params["case.seed"]), eff, float(params["case.theta"]), ops)
     row = run_case(case, params["bench.work_dir"], params.get("bench.cache_dir") or None,
-                   bool(params.get("bench.report", False)))
+                   bool(params.get("bench.report", False)), bool(params.get("bench.state_bandwidth", False)))
     return row, None
 
 
 def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report: bool = False,
-                  workers: int | None = None, scheduler=None, retry_failed: bool = False) -> list:
+                  workers: int | None = None, scheduler=None, retry_failed: bool = False,
+                  state_bandwidth: bool = False) -> list:
     """Generate, diagnose and score every case; returns one row per case (also in rows.jsonl).
 
     Serial in this process by default. With ``workers`` (a local process pool) or a Dask
@@ -698,13 +705,14 @@ def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report:
     folder ``<work>/study``): a crashed or failed case is recorded and the others finish, and
     an interrupted benchmark resumes where it stopped; ``retry_failed`` runs the cases that
     failed before again too (after a fix, say). Workers share ``cache_dir`` and ``work_dir``
-    (a shared file system for Dask)."""
+    (a shared file system for Dask). ``state_bandwidth``: the recordings state the sensor
+    cut-off (:func:`generate_case`)."""
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
     if workers is None and scheduler is None:
         rows = []
         for case in cases:
-            rec = run_case(case, work, cache_dir, report)
+            rec = run_case(case, work, cache_dir, report, state_bandwidth)
             rows.append(rec)
             with (work / "rows.jsonl").open("a") as fh:
                 fh.write(json.dumps(rec, default=float) + "\n")
@@ -715,7 +723,9 @@ def run_benchmark(cases: list, work_dir, cache_dir=None, progress=print, report:
 
     st = Study("diagnosis-benchmark", model="bearing_model.diagnosis.benchmark:study_point",
                base={"bench.work_dir": str(work.resolve()), "bench.cache_dir": "" if cache_dir is None else
-                     str(Path(cache_dir).resolve()), "bench.report": bool(report)},
+                     str(Path(cache_dir).resolve()), "bench.report": bool(report),
+                     # only when set: the parameters of a study made without it stay the same (it resumes)
+                     **({"bench.state_bandwidth": True} if state_bandwidth else {})},
                variations=(Zipped({"case.name": [c.name for c in cases], "case.seed": [c.seed for c in cases],
                                    "case.effect": [c.effect or "" for c in cases],
                                    "case.theta": [float(c.theta) for c in cases],

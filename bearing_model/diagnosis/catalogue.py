@@ -259,7 +259,7 @@ def _values_changed(p: PointData, t: np.ndarray) -> np.ndarray:
 
 def _template_run(p: PointData, eid: str, theta: float, cache_dir, cutoff_hz: float | None = None) -> np.ndarray:
     """c(theta) - c_nom of point ``p`` (``p.nom`` is c_nom); ``cutoff_hz``: the run's channels
-    pass a sensor low-pass first (:mod:`.bandwidth`)."""
+    without a stated bandwidth pass a sensor low-pass first (:mod:`.bandwidth`)."""
     try:
         spec = effect(eid).spec_at(p.spec, theta)
         ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
@@ -276,9 +276,9 @@ def run_change(p: PointData, nom: np.ndarray, base_cage_speed: float, ch: dict,
     cage speed ``base_cage_speed`` [rad/s]) on the cells of point ``p``: the complex
     difference, or, when the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
     window, the magnitude change along the base's phase (module doc)."""
-    from .compare import _sim_features, _vector, run_noise
+    from .compare import _sim_features, _vector, run_bandwidth, run_noise
 
-    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz, run_noise(p))
+    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz, run_noise(p), run_bandwidth(p))
     ref = _vector(fs, p.cells)
     if abs(fs.meta["cage_speed_mean"] - base_cage_speed) * p.window > PHASE_DRIFT_MAX:
         return magnitude_change(nom, nom, ref, p.is_order)
@@ -461,6 +461,8 @@ class Fit:
     sensor_cutoff_hz: float | None = None
     #: True when ``sensor_cutoff_hz`` is the recording's stated bandwidth, applied, not profiled
     sensor_cutoff_stated: bool = False
+    #: (lowest, highest) cut-off [Hz] the recordings state, when ``sensor_cutoff_stated``
+    sensor_cutoff_stated_range: tuple | None = None
     #: model-form standard deviation of ln|theta| and the members' relative shifts (:mod:`.formerror`)
     form_log_sd: float | None = None
     form_shifts: dict = field(default_factory=dict)
@@ -541,7 +543,9 @@ class Fit:
                 **({"sensor_roll_off": {"profiled": not self.sensor_cutoff_stated,
                                         "stated": self.sensor_cutoff_stated,
                                         "cutoff_Hz": (float(self.sensor_cutoff_hz)
-                                                                         if math.isfinite(self.sensor_cutoff_hz) else None)}}
+                                                      if math.isfinite(self.sensor_cutoff_hz) else None),
+                                        **({"stated_range_Hz": [float(x) for x in self.sensor_cutoff_stated_range]}
+                                           if self.sensor_cutoff_stated_range else {})}}
                    if self.sensor_cutoff_hz is not None else {}),
                 **({"estimated_on_signature_cells": int(self.estimate_cells)}
                    if self.estimate_cells is not None else {}),

@@ -40,6 +40,7 @@ Calibrated on the training runs only (so that a held-out point cannot be absorbe
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -168,18 +169,25 @@ def _vector(fs: FeatureSet, cells) -> np.ndarray:
 
 
 def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None,
-                  noise_rms: dict | None = None) -> FeatureSet:
-    """Features of an engine run's channels (values only: no noise levels); with ``cutoff_hz``
-    every channel first passes the first-order sensor low-pass of
-    :func:`.simcache.first_order_lowpass` (as a recording's do); with ``noise_rms`` (the
-    recording's stated white-noise RMS per channel) the accelerometers' envelope cells are
-    predicted as those of a recording carrying that noise (:func:`.features.rician_mean`)."""
-    if cutoff_hz is not None:
+                  noise_rms: dict | None = None, stated_hz: dict | None = None) -> FeatureSet:
+    """Features of an engine run's channels (values only: no noise levels). Each channel first
+    passes the first-order sensor low-pass of :func:`.simcache.first_order_lowpass` (as a
+    recording's do) at its cut-off: ``stated_hz[name]`` where the recording states one
+    (``bandwidth_Hz``, :func:`run_bandwidth`), else ``cutoff_hz`` (a profiled cut-off,
+    :mod:`.bandwidth`), else none. With ``noise_rms`` (the recording's stated white-noise RMS
+    per channel) the accelerometers' envelope cells are predicted as those of a recording
+    carrying that noise (:func:`.features.rician_mean`)."""
+    stated = stated_hz or {}
+    if cutoff_hz is not None or stated:
         from .simcache import first_order_lowpass
 
         fs = 1.0 / float(ch["t"][1] - ch["t"][0])
-        ch = {k: (v if k in ("t", "_status") else first_order_lowpass(np.asarray(v, float), fs, cutoff_hz))
-              for k, v in ch.items()}
+
+        def seen(k, v):
+            fc = stated.get(k, cutoff_hz)
+            return v if k in ("t", "_status") or fc is None else first_order_lowpass(np.asarray(v, float), fs, fc)
+
+        ch = {k: seen(k, v) for k, v in ch.items()}
     return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False,
                             env_noise_rms=noise_rms)
 
@@ -187,6 +195,12 @@ def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None,
 def run_noise(p) -> dict | None:
     """The stated noise RMS per channel of point ``p``'s recording (None without one)."""
     return getattr(getattr(p, "run", None), "noise_rms", None)
+
+
+def run_bandwidth(p) -> dict:
+    """The stated sensor cut-off [Hz] per channel of point ``p``'s recording (``bandwidth_Hz``;
+    empty where none is stated): every engine run compared with it is seen through these."""
+    return dict(getattr(getattr(p, "run", None), "bandwidth_hz", None) or {})
 
 
 def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[FeatureSet, list]:
@@ -288,11 +302,10 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
         ch = simulate_channels(spec, op, window, STARTUP, cache_dir=cache_dir)
         if ch["_status"] != "ok":
             warns.append(f"{run.name}: nominal simulation stopped: {ch['_status']}")
-        nomf = _sim_features(ch, z, noise_rms=run.noise_rms)
+        nomf = _sim_features(ch, z, noise_rms=run.noise_rms, stated_hz=run.bandwidth_hz)
         # analyse the same length of record as simulated (the first `window` seconds)
         sel = run.t <= run.t[0] + window + 1e-12
-        sub = Run(run.name, run.t[sel], {k: v[sel] for k, v in run.channels.items()}, {}, run.meta,
-                  run.conditions, run.noise_rms, run.warnings, run.csv_path, run.json_path)
+        sub = dataclasses.replace(run, t=run.t[sel], channels={k: v[sel] for k, v in run.channels.items()}, unknown={})
         measf, w = _measured_features(sub, z, float(np.mean(ch["cage_speed"])))
         warns += w
         cells = [c for c in nomf.value if c in measf.value]
@@ -301,7 +314,7 @@ def prepare_points(runs: list[Run], cache_dir=None, progress=None, workers: int 
             if progress:
                 progress(f"  form ensemble {name} at {point_label(op)}")
             ce = simulate_channels(resolve(spec, changes), op, window, STARTUP, cache_dir=cache_dir)
-            ens.append((name, _vector(_sim_features(ce, z, noise_rms=run.noise_rms), cells)))
+            ens.append((name, _vector(_sim_features(ce, z, noise_rms=run.noise_rms, stated_hz=run.bandwidth_hz), cells)))
         nom = _vector(nomf, cells)
         ed = dict(ens)
         is_order0 = np.array([c[1] in ("cage", "shaft") for c in cells])

@@ -104,7 +104,7 @@ import math
 import numpy as np
 
 from .catalogue import Fit, _profile, effect, run_change, value_change
-from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve, run_noise
+from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve, run_bandwidth, run_noise
 from ..thermal import refusal_when_cold
 from .simcache import STARTUP, simulate_channels
 
@@ -154,7 +154,7 @@ def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
         ch1 = simulate_channels(spec1, p.op, p.window, STARTUP, cache_dir=cache_dir)
         if ch0["_status"] != "ok" or ch1["_status"] != "ok":
             return None
-        nom = _vector(_sim_features(ch0, z, cutoff_hz, run_noise(p)), p.cells)
+        nom = _vector(_sim_features(ch0, z, cutoff_hz, run_noise(p), run_bandwidth(p)), p.cells)
         t = run_change(p, nom, float(np.mean(ch0["cage_speed"])), ch1, cutoff_hz)
         out.append(dataclasses.replace(p, nom=nom, templates={eid: [(theta, t)]}, template_ref={eid: theta}))
     return out

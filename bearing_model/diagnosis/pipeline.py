@@ -201,9 +201,9 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
     runs = read_recording_set(folder)
     say(f"read {len(runs)} runs from {folder}")
     warns = [w for r in runs for w in r.warnings]
-    from .bandwidth import stated_cutoff
+    from .bandwidth import stated_bandwidth
 
-    cutoff_stated, w_bw = stated_cutoff(runs)
+    all_stated, w_bw = stated_bandwidth(runs)
     if w_bw:
         warns.append(w_bw)
         say(w_bw)
@@ -270,7 +270,7 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
                 say(f"  {best.id} estimated on its {sig.estimate_cells} signature cells of the training points: "
                     f"theta {sig.theta:.3g} (all cells: {best.theta:.3g}) {effect(best.id).unit}")
             named, extra = profile_cutoff(points, cal, sig, loc_pairs, cache_dir=cache_dir, progress=say,
-                                          cells=est_cells, stated_hz=cutoff_stated)
+                                          cells=est_cells, stated=all_stated)
             v = dataclasses.replace(v, fits=[named if f is best else f for f in v.fits])
         else:
             extra = extra_for(points, best.id, best.theta)
@@ -282,7 +282,8 @@ def diagnose(folder, out_dir, progress: bool = True, cache_dir=None, report: boo
         named = next(f for f in v.fits if f.id == v.effect)
         members = {} if named.theta == 0.0 else form_member_points(
             points, named.id, named.theta, named.sensor_cutoff_hz if named.sensor_cutoff_hz
-            and math.isfinite(named.sensor_cutoff_hz) else None, cache_dir=cache_dir, workers=workers)
+            and math.isfinite(named.sensor_cutoff_hz) and not named.sensor_cutoff_stated else None,
+            cache_dir=cache_dir, workers=workers)
         shifts = member_shifts(points, cal, named.id, named.theta, members=members, cells=est_cells)
         robust = after_change(points, named.id, members)
         fit_extra = extra  # the fitted change, which check_explains judges

@@ -190,8 +190,10 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                   + (f"; with the 'after' prediction {res['located_after_fit']} do." if res.get("located_after_fit")
                      is not None else "."), ""]
         if ro and ro.get("stated"):
-            L += [f"Sensor roll-off: the recordings' stated bandwidth, a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz, "
-                  "is applied to the model (not profiled); the value above and the 'after' columns include it.", ""]
+            lo, hi = ro.get("stated_range_Hz") or (ro["cutoff_Hz"], ro["cutoff_Hz"])
+            L += [f"Sensor roll-off: the recordings' stated bandwidth, a first-order cut-off at {lo:.0f}"
+                  + (f"-{hi:.0f}" if hi > lo else "") + " Hz, is applied to every model run compared with them "
+                  "(not profiled); the comparison, the value above and the 'after' columns include it.", ""]
         elif ro:
             L += ["Sensor roll-off, profiled with the parameter (the recordings state no bandwidth): "
                   + (f"a first-order cut-off at {ro['cutoff_Hz']:.0f} Hz fits best; the value above and the "

@@ -187,7 +187,7 @@ def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
     re-runs (a perturbation far below any tolerance changes only the chaotic realisation).
     A re-run that stops is left out; with none left the chaos variance is 0 (the form floor
     remains)."""
-    from .compare import _sim_features, _vector, run_noise
+    from .compare import _sim_features, _vector, run_bandwidth, run_noise
     from .simcache import STARTUP, simulate_channels
 
     for p in points:
@@ -197,7 +197,8 @@ def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
         for spec in chaos_specs(p):
             ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
             if ch["_status"] == "ok":
-                runs.append(cell_values(_vector(_sim_features(ch, p.spec.geometry.n_balls, noise_rms=run_noise(p)), p.cells),
+                runs.append(cell_values(_vector(_sim_features(ch, p.spec.geometry.n_balls, noise_rms=run_noise(p),
+                                                                  stated_hz=run_bandwidth(p)), p.cells),
                                             p.is_order))
         p.chaos_var = 2.0 * np.var(runs, axis=0, ddof=1) if len(runs) > 1 else np.zeros(len(p.cells))
 
@@ -256,7 +257,10 @@ def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool
                 put("offset:" + ch, np.where(sel, OFFSET_BOUND, 0.0))
         if roll_off:
             f = _cell_freq(p)
-            acc = np.array([c[0].startswith("outer_ring_accel") or c[0] == "friction_torque" for c in p.cells]) & ac
+            # a channel whose bandwidth the recording states is predicted through it: no roll-off allowance
+            stated = getattr(p.run, "bandwidth_hz", None) or {}
+            acc = np.array([(c[0].startswith("outer_ring_accel") or c[0] == "friction_torque") and c[0] not in stated
+                            for c in p.cells]) & ac
             h = 1.0 / np.sqrt(1.0 + (f / ROLL_OFF_HZ) ** 2) - 1.0
             put("roll_off", np.where(acc, h * pred, 0.0))
         n0 += n
@@ -465,9 +469,12 @@ def _replicate_point(p: PointData, ch: dict, nuis: dict, rng) -> PointData:
     from .simcache import sensor_chain
 
     t = ch["t"]
+    # the replicate's sensors roll off at the recording's stated bandwidth, elsewhere at the drawn cut-off
     out = sensor_chain(t, ch, [n for n in p.run.channels if n in ch], 1.0 / float(t[1] - t[0]), nuis["fc"],
-                       nuis["gain"], nuis["offset"], nuis["runout"], nuis["runout_phase"], p.run.noise_rms, rng)
-    run = Run(p.run.name + "-null", t, out, {}, p.run.meta, p.run.conditions, p.run.noise_rms, [], None, None)
+                       nuis["gain"], nuis["offset"], nuis["runout"], nuis["runout_phase"], p.run.noise_rms, rng,
+                       fc_by_channel=p.run.bandwidth_hz)
+    run = Run(p.run.name + "-null", t, out, {}, p.run.meta, p.run.conditions, noise_rms=p.run.noise_rms,
+              bandwidth_hz=dict(p.run.bandwidth_hz))
     measf, _ = _measured_features(run, p.spec.geometry.n_balls, float(np.mean(ch["cage_speed"])))
     missing = [c for c in p.cells if c not in measf.value]
     if missing:
@@ -540,6 +547,8 @@ def null_replicates(points: list[PointData], eids, n: int = NULL_REPLICATES, cac
                                                   for r in p.templates.get(e, []))).hexdigest(),
                "tol": [NULL_SEED, NULL_CLEARANCE, NULL_TRACTION, NULL_STRIPS, NULL_STIFFNESS, NULL_GAIN_SD,
                        NULL_OFFSET_SD, NULL_RUNOUT, NULL_ROLL_OFF_HZ, GAIN_SD, ROLL_OFF_HZ, NULL_RTOL]}
+    if any(p.run.bandwidth_hz for p in points):  # (not in the key of an unstated set: its stored nulls stay valid)
+        key_doc["bandwidth_Hz"] = [sorted(p.run.bandwidth_hz.items()) for p in points]
     key = hashlib.sha1(json.dumps(key_doc, sort_keys=True, default=str).encode()).hexdigest()[:20]
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     f = cache / f"null-{key}.json"

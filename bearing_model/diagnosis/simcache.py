@@ -73,16 +73,18 @@ def first_order_lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
 
 
 def sensor_chain(t: np.ndarray, channels: dict, names, fs: float, fc: float, gains: dict, offsets: dict,
-                 runout: float, runout_phase: float, noise: dict, rng: np.random.Generator) -> dict:
+                 runout: float, runout_phase: float, noise: dict, rng: np.random.Generator,
+                 fc_by_channel: dict | None = None) -> dict:
     """Engine channels as a sensor records them, channel by channel in the order of ``names``:
-    first-order low-pass at ``fc`` [Hz], gain, offset, a y-probe runout of amplitude
-    ``runout`` [m] at 1x cage (phase integrated from the ``cage_speed`` channel over ``t``
-    [s]), white noise of RMS ``noise[name]`` (0 where absent) drawn from ``rng``."""
+    first-order low-pass at ``fc`` [Hz] (``fc_by_channel[name]`` where given), gain, offset, a
+    y-probe runout of amplitude ``runout`` [m] at 1x cage (phase integrated from the
+    ``cage_speed`` channel over ``t`` [s]), white noise of RMS ``noise[name]`` (0 where absent)
+    drawn from ``rng``."""
     cs = channels["cage_speed"]
     th_c = np.concatenate([[0.0], np.cumsum(0.5 * (cs[1:] + cs[:-1]) * np.diff(t))])
     out = {}
     for name in names:
-        x = first_order_lowpass(np.asarray(channels[name], float), fs, fc)
+        x = first_order_lowpass(np.asarray(channels[name], float), fs, (fc_by_channel or {}).get(name, fc))
         x = x * gains.get(name, 1.0) + offsets.get(name, 0.0)
         if name == "cage_y":
             x = x + runout * np.cos(th_c + runout_phase)

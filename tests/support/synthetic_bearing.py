@@ -44,13 +44,18 @@ def fake_engine(amplitude_um):
     return channels
 
 
-def write_recording(folder, engine, spec, cutoff_hz: float, rng, ops=OPS, window: float = WINDOW) -> None:
+def write_recording(folder, engine, spec, cutoff_hz: float, rng, ops=OPS, window: float = WINDOW,
+                    stated_hz: float | None = None, stated_on=None) -> None:
     """A recording set of ``engine`` (a ``simulate_channels`` stand-in) at ``spec`` and ``ops``,
-    through a first-order sensor low-pass at ``cutoff_hz`` with the noise ``NOISE``."""
+    through a first-order sensor low-pass at ``cutoff_hz`` with the noise ``NOISE``;
+    ``stated_hz``: the bandwidth the channels' entries state (``bandwidth_Hz``; none if None),
+    on the channels ``stated_on`` (every one if None)."""
     for i, (rpm, fa) in enumerate(ops):
         cond = {"shaft_speed_rpm": rpm, "axial_load_N": fa, "radial_load_N": 800, "ambient_temperature_K": 98.15}
         op = OperatingPoint(shaft_speed=rpm * 2 * math.pi / 60.0, axial_load=fa, radial_load=800.0)
         ch = engine(spec, op, window)
         names = [n for n in ch if n not in ("t", "_status")]
         out = sensor_chain(ch["t"], ch, names, FS, cutoff_hz, {}, {}, 0.0, 0.0, NOISE, rng)
-        write_run(folder, f"run{i}", ch["t"], out, cond, {n: {"noise_rms": NOISE[n]} for n in names})
+        bw = {} if stated_hz is None else {"bandwidth_Hz": stated_hz}
+        write_run(folder, f"run{i}", ch["t"], out, cond,
+                  {n: {"noise_rms": NOISE[n], **(bw if stated_on is None or n in stated_on else {})} for n in names})
