@@ -470,3 +470,35 @@ def test_partly_stated_bandwidth_profiles_only_the_other_channels(tmp_path, monk
     kept, _ = profile_cutoff(points, cal, fit, cache_dir=tmp_path / "cache")
     assert kept.sensor_cutoff_hz is None and kept.theta == fit.theta
     assert fit.theta == pytest.approx(full.theta, rel=0.02)
+
+
+def test_stated_bandwidth_drops_the_signature_routes_roll_off_allowance():
+    """The whole-signature route's covariance carries a sensor roll-off direction, h(f) x the
+    prediction with h = 1 / sqrt(1 + (f / ROLL_OFF_HZ)^2) - 1, on the accelerometer and torque
+    cells. On a channel whose recording states its bandwidth the model is seen through it, so
+    the direction is zero there and kept on the other channels."""
+    from types import SimpleNamespace
+
+    from bearing_model.diagnosis.compare import Calibration, PointData
+    from bearing_model.diagnosis.signature import ROLL_OFF_HZ, covariance_factors
+    from bearing_model.parameters import OperatingPoint
+
+    cells = [("outer_ring_accel_y", "stationary", "band:2000-8000Hz"),
+             ("outer_ring_accel_z", "stationary", "band:2000-8000Hz"), ("cage_y", "stationary", "band:20-500Hz")]
+    n = len(cells)
+
+    def point(stated):
+        return PointData(run=SimpleNamespace(bandwidth_hz=stated), spec=BearingSpec(),
+                         op=OperatingPoint.from_rpm(10000, 1000, 800), label="a", window=0.08, cells=cells,
+                         is_order=np.zeros(n, bool), meas=np.ones(n, complex), sig_meas=np.full(n, 0.01),
+                         nom=np.full(n, 0.9, complex), J_traction=np.zeros(n, complex), sig_form=np.zeros(n),
+                         sim_channels={"cage_speed": np.full(8, 400.0)})
+
+    _, _, U0 = covariance_factors([point({})], Calibration())
+    _, _, U1 = covariance_factors([point({"outer_ring_accel_y": 8000.0})], Calibration())
+    h = 1.0 / math.sqrt(1.0 + (5000.0 / ROLL_OFF_HZ) ** 2) - 1.0  # the band's centre, 5 kHz
+    roll0 = [j for j in range(U0.shape[1]) if U0[0, j] == pytest.approx(h * 0.9) and U0[1, j] == pytest.approx(h * 0.9)]
+    assert len(roll0) == 1 and U0[2, roll0[0]] == 0.0
+    np.testing.assert_array_equal(U1[:, roll0[0]], [0.0, h * 0.9, 0.0])
+    others = [j for j in range(U0.shape[1]) if j != roll0[0]]
+    np.testing.assert_array_equal(U1[:, others], U0[:, others])

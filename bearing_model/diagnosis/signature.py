@@ -36,8 +36,10 @@ Here the residual covariance over all scored cells of the training points is
   every form-ensemble member (its departure from the nominal, i.e. a standard deviation of
   one such member), ``traction.scale`` +/- its prior sd, the radial clearance +/- its prior
   sd, a gain error of ``GAIN_SD`` per gain-calibrated channel, the probe offsets (the
-  calibration spends them), and a first-order sensor roll-off
-  (``ROLL_OFF_HZ``, the sensor bandwidth is not in the recording format).
+  calibration spends them), and a first-order sensor roll-off (``ROLL_OFF_HZ``, the sensor
+  bandwidth is not in the recording format), left out on the channels whose recording states
+  its bandwidth (``bandwidth_Hz``: every model run is seen through it there, and the null
+  replicates' sensors roll off at it instead of a drawn cut-off).
 
 The statistic of candidate e is the drop of the generalised chi^2,
 Delta_e = Q(r) - min_theta Q(r - T_e(theta)), Q(x) = x^T C^-1 x (Woodbury; U has a few
@@ -159,7 +161,8 @@ import numpy as np
 from scipy import stats
 
 from .compare import (GAIN_CHANNELS, OFFSET_BOUND, RADIAL_PRIOR_SD, STIFFNESS_TOLERANCE, TRACTION_PRIOR_SD,
-                      Calibration, PointData, cell_gains, cell_values, form_floor, predict, residual, scored_mask)
+                      Calibration, PointData, cell_gains, cell_values, form_floor, predict, residual, run_bandwidth,
+                      scored_mask)
 from .features import band_limits
 
 __all__ = ["GroupTest", "NullModel", "covariance_factors", "ensure_chaos", "group_test", "null_replicates", "fit_null",
@@ -258,7 +261,7 @@ def covariance_factors(points: list[PointData], cal: Calibration, roll_off: bool
         if roll_off:
             f = _cell_freq(p)
             # a channel whose bandwidth the recording states is predicted through it: no roll-off allowance
-            stated = getattr(p.run, "bandwidth_hz", None) or {}
+            stated = run_bandwidth(p)
             acc = np.array([(c[0].startswith("outer_ring_accel") or c[0] == "friction_torque") and c[0] not in stated
                             for c in p.cells]) & ac
             h = 1.0 / np.sqrt(1.0 + (f / ROLL_OFF_HZ) ** 2) - 1.0
