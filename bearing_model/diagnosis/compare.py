@@ -177,19 +177,27 @@ def _sim_features(ch: dict, n_balls: int, cutoff_hz: float | None = None,
     :mod:`.bandwidth`), else none. With ``noise_rms`` (the recording's stated white-noise RMS
     per channel) the accelerometers' envelope cells are predicted as those of a recording
     carrying that noise (:func:`.features.rician_mean`)."""
-    stated = stated_hz or {}
-    if cutoff_hz is not None or stated:
-        from .simcache import first_order_lowpass
-
-        fs = 1.0 / float(ch["t"][1] - ch["t"][0])
-
-        def seen(k, v):
-            fc = stated.get(k, cutoff_hz)
-            return v if k in ("t", "_status") or fc is None else first_order_lowpass(np.asarray(v, float), fs, fc)
-
-        ch = {k: seen(k, v) for k, v in ch.items()}
+    ch = through_sensors(ch, stated_hz, cutoff_hz)
     return extract_features(ch["t"], ch, ch["cage_speed"], ch["shaft_speed"], n_balls, noise=False,
                             env_noise_rms=noise_rms)
+
+
+def through_sensors(ch: dict, stated_hz: dict | None = None, cutoff_hz: float | None = None) -> dict:
+    """An engine run's channels as first-order sensor low-passes (:func:`.simcache.first_order_lowpass`)
+    record them: each channel at ``stated_hz[name]`` [Hz] where given (the recording's
+    ``bandwidth_Hz``), else at ``cutoff_hz``, else as it is (``ch`` itself when nothing applies)."""
+    stated = stated_hz or {}
+    if cutoff_hz is None and not stated:
+        return ch
+    from .simcache import first_order_lowpass
+
+    fs = 1.0 / float(ch["t"][1] - ch["t"][0])
+
+    def seen(k, v):
+        fc = stated.get(k, cutoff_hz)
+        return v if k in ("t", "_status") or fc is None else first_order_lowpass(np.asarray(v, float), fs, fc)
+
+    return {k: seen(k, v) for k, v in ch.items()}
 
 
 def run_noise(p) -> dict | None:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .catalogue import LOO_MEDIAN_P, effect
+from .compare import run_bandwidth, through_sensors
 from .features import ORBIT_ORDERS, channel_unit, synchronous_orbit
 from .locate import plot_heatmap, plot_located_cells, plot_spectra
 from .simcache import HOUSING_MASS, STARTUP, simulate_channels
@@ -48,12 +49,12 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     fitted = None
     if res["effect"] is not None:
         e = effect(res["effect"])
-        fitted = simulate_channels(e.spec_at(p.spec, res["parameter"]["value"]), p.op, p.window, STARTUP,
-                                   cache_dir=cache_dir)
+        fitted = through_sensors(simulate_channels(e.spec_at(p.spec, res["parameter"]["value"]), p.op, p.window,
+                                                   STARTUP, cache_dir=cache_dir), run_bandwidth(p))
     run = p.run
     t = run.t - run.t[0]
     sel = t <= p.window
-    nom = p.sim_channels
+    nom = through_sensors(p.sim_channels, run_bandwidth(p))  # as the recording's sensors see it, where stated
     # orbit
     fig, ax = plt.subplots(figsize=(5, 5))
     curves = []  #: the orbits drawn as lines, y + i z [um]
