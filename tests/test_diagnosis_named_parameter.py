@@ -64,6 +64,19 @@ def _attenuation_of_the_carriers(fc):
     return math.sqrt(num / sum(a * a for f, a in CARRIERS if 2000.0 <= f <= 10000.0))
 
 
+def test_profiled_cutoff_interval_holds_the_jackknife_of_the_whole_estimator(tmp_path, monkeypatch):
+    """The depth and the cut-off are profiled again without each training point; on the
+    synthetic bearing (exact up to noise) every such estimate is within 10 % of the truth, and
+    the interval reaches theta -/+ 1.645 x their jackknife standard error (Efron & Stein 1981)."""
+    plain, fit, _, points, _ = _fit(tmp_path, monkeypatch, 8000.0)
+    loo = np.array(fit.sensor_cutoff_loo_theta)
+    assert loo.size == sum(p.role == "train" for p in points) >= 2
+    assert np.all(np.abs(loo / TRUE_DEPTH - 1.0) < 0.10)
+    sj = math.sqrt((loo.size - 1) / loo.size * float(np.sum((loo - loo.mean()) ** 2)))
+    assert fit.interval[0] <= fit.theta - 1.645 * sj + 1e-18 and fit.interval[1] >= fit.theta + 1.645 * sj - 1e-18
+    assert fit.to_dict()["sensor_roll_off"]["theta_reprofiled_without_each_training_point"] == pytest.approx(list(loo))
+
+
 def test_profiled_cutoff_recovers_the_depth_and_the_cutoff(tmp_path, monkeypatch):
     plain, fit, extra, points, _ = _fit(tmp_path, monkeypatch, 8000.0)
     # without the roll-off the depth comes out low, by about the carriers' attenuation (0.75)

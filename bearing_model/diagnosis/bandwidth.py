@@ -78,6 +78,20 @@ their intervals; every verdict of the standard set the same, and of the fifth se
 gravity_11020, now named correctly (+31 %); false discoveries 0 of 90; parameter within
 20 % 12/14 and 14/17, intervals covering the truth 13/14 and 14/17 (11/14 and 12/16 before).
 
+The jackknife of the whole estimator (since 2026-12-25). The interval above is the profile's
+given the model's form; the cut-off it picks is not. Over the 14 profiled race defects of the
+blind sets 104000-116000 the fitted cut-off ranged 5.7-10.9 kHz for the truth's 8 kHz, the
+depth error followed it, and 7 of 14 intervals covered the truth. So theta and the cut-off are
+profiled again without each training point in turn (the same grid, the rungs already run, no
+engine run), and the interval is widened to theta +/- 1.645 x the jackknife standard error of
+those estimates (Efron & Stein 1981; :func:`.catalogue.jackknife_widen`, which the cell route
+applies at a fixed cut-off). Where one point carries the preference for a low cut-off, its
+leave-out moves the estimate, and the interval with it: race_defect_108018 (+21.3 %, cut-off
+5.7 kHz; the four leave-outs at +32.5, +32.5, +18.8 and +5.0 %) had [+9.1, +34.8] % and has
+[-11.5, +54.3] %. Where every point agrees on a wrong cut-off (race_defect_116018, 6.8-7.5 kHz
+in every leave-out) it does not help. The estimate itself is unchanged. Its leave-out
+estimates are in ``verdict.json`` (``sensor_roll_off.theta_reprofiled_without_each_training_point``).
+
 The grid is uniform in 1/fc from 0 (no roll-off) to 1/``MIN_CUTOFF_HZ``, refined between the
 neighbours of its minimum, then at the vertex of the parabola through the best three.
 ``MIN_CUTOFF_HZ`` is the lower end of the cut-offs the whole-signature null draws
@@ -90,8 +104,8 @@ import math
 
 import numpy as np
 
-from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, profile_interval,
-                        value_change)
+from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, jackknife_widen,
+                        profile_interval, value_change)
 from .compare import Calibration, PointData, _sim_features, _vector, run_bandwidth, run_noise, scored_mask
 
 __all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points",
@@ -229,20 +243,63 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
             progress(f"  sensor roll-off not profiled with {eid}: a {MIN_CUTOFF_HZ:.0f} Hz roll-off changes its "
                      f"template by chi^2 {s:.2f} < {MIN_ATTENUABLE_CHI2} (not identified through the effect)")
         return fit, extra_for(points, eid, fit.theta)
+    memo: dict = {}  # u -> the points seen through that roll-off (shared with the jackknife below)
+    profiles = _cutoff_profiles(points, cal, eid, cells, cache_dir, memo)
+    u_best = min(profiles, key=lambda u: float(np.min(profiles[u][1])))
+    fc = _cutoff(u_best)
+    if progress:
+        progress(f"  sensor roll-off profiled with {eid}: "
+                 + ("no roll-off fits best" if fc is None else f"cut-off {fc:.0f} Hz fits best")
+                 + f" (chi^2 {float(np.min(profiles[u_best][1])):.1f} against {float(np.min(profiles[0.0][1])):.1f} without)")
+    if fc is None:
+        return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), extra_for(points, eid, fit.theta)
+    g, fp, stepped, extra = _fit_at_cutoff(points, cal, fit, fc, located, cells, cache_dir)
+    if stepped:
+        profiles[u_best] = _profile(fp, cal, eid, cells=cells)
+        memo.clear()  # filtered on the old rungs
+    # theta's interval carries the cut-off's uncertainty: the profile of min over fc
+    grid = np.unique(np.concatenate([pr[0] for pr in profiles.values()]))
+    env = np.min([np.interp(grid, *pr) for pr in profiles.values()], axis=0)
+    lo, hi = profile_interval(grid, env, float(env.min()) + 2.71 * g.overdispersion)
+    interval = (min(lo, g.interval[0]), max(hi, g.interval[1]))
+    # and the jackknife of the whole estimator: theta and the cut-off profiled again without
+    # each training point (module doc, "The jackknife")
+    train = [p for p in points if p.role == "train"]
+    th_loo = []
+    if len(train) >= 2:
+        for p_out in train:
+            pr = _cutoff_profiles(points, cal, eid, cells, cache_dir, memo, leave_out=p_out)
+            gq, cq = pr[min(pr, key=lambda u: float(np.min(pr[u][1])))]
+            th_loo.append(float(gq[int(np.argmin(cq))]))
+        interval = jackknife_widen(interval, g.theta, th_loo, effect(eid).bounds)
+        if progress:
+            progress(f"  {eid} with the cut-off re-profiled without each training point: theta "
+                     + ", ".join(f"{t:.3g}" for t in th_loo))
+    return (dataclasses.replace(fit, theta=g.theta, interval=interval, sensor_cutoff_hz=fc,
+                                sensor_cutoff_loo_theta=tuple(th_loo) or None), extra)
+
+
+def _cutoff_profiles(points: list[PointData], cal: Calibration, eid: str, cells, cache_dir, memo: dict,
+                     leave_out: PointData | None = None) -> dict:
+    """u = 1 / fc -> the chi^2 profile over theta (grid, chi^2) of ``eid`` on ``points``' training
+    points (without ``leave_out``) seen through a first-order roll-off at fc (u = 0: none), on
+    the grid of the module doc: uniform in u to 1 / ``MIN_CUTOFF_HZ``, refined about its
+    minimum, then the parabola's vertex. ``memo``: u -> :func:`filtered_points` of all of
+    ``points``, filled as needed (the leave-outs share it)."""
     profiles: dict = {}
 
     def evaluate(u):
         if u not in profiles:
-            fp = filtered_points(points, eid, _cutoff(u), cache_dir)
-            g, c = _profile(fp, cal, eid, cells=cells)
-            profiles[u] = (g, c)
+            if u not in memo:
+                memo[u] = filtered_points(points, eid, _cutoff(u), cache_dir)
+            fp = [q for q, p in zip(memo[u], points) if p is not leave_out]
+            profiles[u] = _profile(fp, cal, eid, cells=cells)
         return float(np.min(profiles[u][1]))
 
     us = list(np.linspace(0.0, 1.0 / MIN_CUTOFF_HZ, N_GRID))
     best = [evaluate(u) for u in us]
     k = int(np.argmin(best))
-    fine = np.linspace(us[max(k - 1, 0)], us[min(k + 1, len(us) - 1)], 7)
-    for u in fine:
+    for u in np.linspace(us[max(k - 1, 0)], us[min(k + 1, len(us) - 1)], 7):
         evaluate(float(u))
     # the vertex of the parabola through the best point and its neighbours (fc is continuous)
     uu = np.array(sorted(profiles))
@@ -255,20 +312,4 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
         a, b, _ = np.polyfit((uu[j - 1:j + 2] - uu[j]) / span, cc[j - 1:j + 2], 2)
         if a > 0:
             evaluate(float(min(max(uu[j] - b / (2 * a) * span, uu[j - 1]), uu[j + 1])))
-    u_best = min(profiles, key=lambda u: float(np.min(profiles[u][1])))
-    fc = _cutoff(u_best)
-    if progress:
-        progress(f"  sensor roll-off profiled with {eid}: "
-                 + ("no roll-off fits best" if fc is None else f"cut-off {fc:.0f} Hz fits best")
-                 + f" (chi^2 {float(np.min(profiles[u_best][1])):.1f} against {float(np.min(profiles[0.0][1])):.1f} without)")
-    if fc is None:
-        return dataclasses.replace(fit, sensor_cutoff_hz=math.inf), extra_for(points, eid, fit.theta)
-    g, fp, stepped, extra = _fit_at_cutoff(points, cal, fit, fc, located, cells, cache_dir)
-    if stepped:
-        profiles[u_best] = _profile(fp, cal, eid, cells=cells)
-    # theta's interval carries the cut-off's uncertainty: the profile of min over fc
-    grid = np.unique(np.concatenate([pr[0] for pr in profiles.values()]))
-    env = np.min([np.interp(grid, *pr) for pr in profiles.values()], axis=0)
-    lo, hi = profile_interval(grid, env, float(env.min()) + 2.71 * g.overdispersion)
-    interval = (min(lo, g.interval[0]), max(hi, g.interval[1]))
-    return dataclasses.replace(fit, theta=g.theta, interval=interval, sensor_cutoff_hz=fc), extra
+    return profiles

@@ -463,6 +463,8 @@ class Fit:
     sensor_cutoff_stated: bool = False
     #: (lowest, highest) cut-off [Hz] the recordings state, when ``sensor_cutoff_stated``
     sensor_cutoff_stated_range: tuple | None = None
+    #: theta refitted with the cut-off re-profiled without each training point (:mod:`.bandwidth`)
+    sensor_cutoff_loo_theta: tuple | None = None
     #: model-form standard deviation of ln|theta| and the members' relative shifts (:mod:`.formerror`)
     form_log_sd: float | None = None
     form_shifts: dict = field(default_factory=dict)
@@ -545,7 +547,10 @@ class Fit:
                                         "cutoff_Hz": (float(self.sensor_cutoff_hz)
                                                       if math.isfinite(self.sensor_cutoff_hz) else None),
                                         **({"stated_range_Hz": [float(x) for x in self.sensor_cutoff_stated_range]}
-                                           if self.sensor_cutoff_stated_range else {})}}
+                                           if self.sensor_cutoff_stated_range else {}),
+                                        **({"theta_reprofiled_without_each_training_point":
+                                            [float(x) for x in self.sensor_cutoff_loo_theta]}
+                                           if self.sensor_cutoff_loo_theta else {})}}
                    if self.sensor_cutoff_hz is not None else {}),
                 **({"estimated_on_signature_cells": int(self.estimate_cells)}
                    if self.estimate_cells is not None else {}),
