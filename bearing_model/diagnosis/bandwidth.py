@@ -2,7 +2,7 @@
 
 Stated. A recording may give ``bandwidth_Hz`` in a channel's entry (an extension of the
 format that this tool reads). Every engine run compared with that channel of that run is seen
-through the stated first-order roll-off (:func:`.compare._sim_features` with
+through the stated first-order roll-off (:func:`.compare.point_features`, with
 :func:`.compare.run_bandwidth`): the nominal model and its form ensemble, the effects'
 templates, the chaos re-runs, the null replicates' sensors and the form members, so the
 calibration, the located cells and both routes compare like with like, and the
@@ -106,7 +106,7 @@ import numpy as np
 
 from .catalogue import (Fit, _profile, compute_templates, change, effect, extra_for, fit_candidate, jackknife_widen,
                         profile_interval, value_change)
-from .compare import Calibration, PointData, _sim_features, _vector, run_bandwidth, run_noise, scored_mask
+from .compare import Calibration, PointData, _vector, point_features, run_bandwidth, scored_mask
 
 __all__ = ["MIN_CUTOFF_HZ", "MIN_ATTENUABLE_CHI2", "attenuable_chi2", "profile_cutoff", "filtered_points",
            "stated_bandwidth", "stated_range"]
@@ -130,7 +130,8 @@ def attenuable_chi2(points: list[PointData], eid: str, theta: float) -> float:
         d = value_change(p, eid, theta)
         var = p.sig_meas ** 2 + p.sig_form ** 2
         a = 1.0 - 1.0 / np.sqrt(1.0 + (_cell_freq(p) / MIN_CUTOFF_HZ) ** 2)
-        a[np.array([c[0] in run_bandwidth(p) for c in p.cells], bool)] = 0.0  # a stated cut-off is not profiled
+        stated = run_bandwidth(p)
+        a[np.array([c[0] in stated for c in p.cells], bool)] = 0.0  # a stated cut-off is not profiled
         ok = scored_mask(p) & (var > 0)
         s += float(np.sum((a[ok] * d[ok]) ** 2 / var[ok]))
     return s
@@ -146,8 +147,7 @@ def filtered_points(points: list[PointData], eid: str, cutoff_hz: float | None, 
         return points
     out = []
     for p in points:
-        nom = _vector(_sim_features(p.sim_channels, p.spec.geometry.n_balls, cutoff_hz, run_noise(p), run_bandwidth(p)),
-                      p.cells)
+        nom = _vector(point_features(p, p.sim_channels, cutoff_hz), p.cells)
         q = dataclasses.replace(p, nom=nom, templates={}, template_ref={})
         rungs = []
         for th, _ in p.templates[eid]:
@@ -171,7 +171,7 @@ def stated_bandwidth(runs) -> tuple[bool, str | None]:
     (``channels.<name>.bandwidth_Hz``), and a note when only some do.
 
     A stated cut-off is applied to every engine run compared with that channel of that run
-    (:func:`.compare._sim_features`, :func:`.compare.run_bandwidth`): the nominal model, its
+    (:func:`.compare.point_features`, :func:`.compare.run_bandwidth`): the nominal model, its
     form ensemble, the templates, the chaos re-runs and the null replicates. When every channel
     states one, no cut-off is profiled (:func:`profile_cutoff` with ``stated``); when only some
     do, the cut-off of the others is profiled with the named effect, and the note says so.
@@ -245,7 +245,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
         return fit, extra_for(points, eid, fit.theta)
     memo: dict = {}  # u -> the points seen through that roll-off (shared with the jackknife below)
     profiles = _cutoff_profiles(points, cal, eid, cells, cache_dir, memo)
-    u_best = min(profiles, key=lambda u: float(np.min(profiles[u][1])))
+    u_best = _best_u(profiles)
     fc = _cutoff(u_best)
     if progress:
         progress(f"  sensor roll-off profiled with {eid}: "
@@ -269,7 +269,7 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
     if len(train) >= 2:
         for p_out in train:
             pr = _cutoff_profiles(points, cal, eid, cells, cache_dir, memo, leave_out=p_out)
-            gq, cq = pr[min(pr, key=lambda u: float(np.min(pr[u][1])))]
+            gq, cq = pr[_best_u(pr)]
             th_loo.append(float(gq[int(np.argmin(cq))]))
         interval = jackknife_widen(interval, g.theta, th_loo, effect(eid).bounds)
         if progress:
@@ -277,6 +277,11 @@ def profile_cutoff(points: list[PointData], cal: Calibration, fit: Fit, located:
                      + ", ".join(f"{t:.3g}" for t in th_loo))
     return (dataclasses.replace(fit, theta=g.theta, interval=interval, sensor_cutoff_hz=fc,
                                 sensor_cutoff_loo_theta=tuple(th_loo) or None), extra)
+
+
+def _best_u(profiles: dict) -> float:
+    """The u = 1 / fc whose profile (:func:`_cutoff_profiles`) reaches the lowest chi^2."""
+    return min(profiles, key=lambda u: float(np.min(profiles[u][1])))
 
 
 def _cutoff_profiles(points: list[PointData], cal: Calibration, eid: str, cells, cache_dir, memo: dict,

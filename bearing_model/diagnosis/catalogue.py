@@ -276,9 +276,9 @@ def run_change(p: PointData, nom: np.ndarray, base_cage_speed: float, ch: dict,
     cage speed ``base_cage_speed`` [rad/s]) on the cells of point ``p``: the complex
     difference, or, when the cage phase drifts by more than ``PHASE_DRIFT_MAX`` over the
     window, the magnitude change along the base's phase (module doc)."""
-    from .compare import _sim_features, _vector, run_bandwidth, run_noise
+    from .compare import _vector, point_features
 
-    fs = _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz, run_noise(p), run_bandwidth(p))
+    fs = point_features(p, ch, cutoff_hz)
     ref = _vector(fs, p.cells)
     if abs(fs.meta["cage_speed_mean"] - base_cage_speed) * p.window > PHASE_DRIFT_MAX:
         return magnitude_change(nom, nom, ref, p.is_order)

@@ -200,6 +200,13 @@ def through_sensors(ch: dict, stated_hz: dict | None = None, cutoff_hz: float | 
     return {k: seen(k, v) for k, v in ch.items()}
 
 
+def point_features(p, ch: dict, cutoff_hz: float | None = None) -> FeatureSet:
+    """Features of the engine run ``ch`` as point ``p``'s recording would show them: through its
+    stated sensor bandwidths (:func:`run_bandwidth`; ``cutoff_hz`` on the channels that state
+    none) and with its stated noise in the envelope cells (:func:`run_noise`)."""
+    return _sim_features(ch, p.spec.geometry.n_balls, cutoff_hz, run_noise(p), run_bandwidth(p))
+
+
 def run_noise(p) -> dict | None:
     """The stated noise RMS per channel of point ``p``'s recording (None without one)."""
     return getattr(getattr(p, "run", None), "noise_rms", None)
@@ -208,7 +215,7 @@ def run_noise(p) -> dict | None:
 def run_bandwidth(p) -> dict:
     """The stated sensor cut-off [Hz] per channel of point ``p``'s recording (``bandwidth_Hz``;
     empty where none is stated): every engine run compared with it is seen through these."""
-    return dict(getattr(getattr(p, "run", None), "bandwidth_hz", None) or {})
+    return getattr(getattr(p, "run", None), "bandwidth_hz", None) or {}
 
 
 def _measured_features(run: Run, n_balls: int, sim_cage_speed: float) -> tuple[FeatureSet, list]:

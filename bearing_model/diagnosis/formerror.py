@@ -104,7 +104,7 @@ import math
 import numpy as np
 
 from .catalogue import Fit, _profile, effect, run_change, value_change
-from .compare import ENSEMBLE, Calibration, PointData, _sim_features, _vector, resolve, run_bandwidth, run_noise
+from .compare import ENSEMBLE, Calibration, PointData, _vector, point_features, resolve
 from ..thermal import refusal_when_cold
 from .simcache import STARTUP, simulate_channels
 
@@ -145,7 +145,6 @@ def _member_specs(p: PointData, eid: str, theta: float, changes: dict):
 def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
     out = []
     for p in points:
-        z = p.spec.geometry.n_balls
         specs = _member_specs(p, eid, theta, changes)
         if specs is None:
             return None
@@ -154,7 +153,7 @@ def _member_points(points, eid, theta, changes, cutoff_hz, cache_dir):
         ch1 = simulate_channels(spec1, p.op, p.window, STARTUP, cache_dir=cache_dir)
         if ch0["_status"] != "ok" or ch1["_status"] != "ok":
             return None
-        nom = _vector(_sim_features(ch0, z, cutoff_hz, run_noise(p), run_bandwidth(p)), p.cells)
+        nom = _vector(point_features(p, ch0, cutoff_hz), p.cells)
         t = run_change(p, nom, float(np.mean(ch0["cage_speed"])), ch1, cutoff_hz)
         out.append(dataclasses.replace(p, nom=nom, templates={eid: [(theta, t)]}, template_ref={eid: theta}))
     return out

@@ -190,7 +190,7 @@ def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
     re-runs (a perturbation far below any tolerance changes only the chaotic realisation).
     A re-run that stops is left out; with none left the chaos variance is 0 (the form floor
     remains)."""
-    from .compare import _sim_features, _vector, run_bandwidth, run_noise
+    from .compare import _vector, point_features
     from .simcache import STARTUP, simulate_channels
 
     for p in points:
@@ -200,9 +200,7 @@ def ensure_chaos(points: list[PointData], cache_dir=None) -> None:
         for spec in chaos_specs(p):
             ch = simulate_channels(spec, p.op, p.window, STARTUP, cache_dir=cache_dir)
             if ch["_status"] == "ok":
-                runs.append(cell_values(_vector(_sim_features(ch, p.spec.geometry.n_balls, noise_rms=run_noise(p),
-                                                                  stated_hz=run_bandwidth(p)), p.cells),
-                                            p.is_order))
+                runs.append(cell_values(_vector(point_features(p, ch), p.cells), p.is_order))
         p.chaos_var = 2.0 * np.var(runs, axis=0, ddof=1) if len(runs) > 1 else np.zeros(len(p.cells))
 
 
