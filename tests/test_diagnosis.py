@@ -269,6 +269,32 @@ def test_features_without_noise_levels_have_the_same_values():
     assert len(a.sigma) == len(a.value) and b.sigma == {}
 
 
+def test_shared_phasors_and_one_spectrum_per_channel_change_no_value(monkeypatch):
+    """extract_features computes exp(-i k theta) once per order for all channels (records up
+    to PHASOR_CACHE_SAMPLES) and each channel's spectrum once for all its bands: every value
+    and noise level is bit-identical to computing them per channel and per band, and a band
+    RMS is that of its single-band call. A sinusoid of amplitude 2 in a band has RMS
+    2 / sqrt(2) there (Parseval, Hann-window power corrected)."""
+    from bearing_model.diagnosis import features
+
+    rng = np.random.default_rng(8)
+    fs, n = 50000.0, 4000
+    t = np.arange(n) / fs
+    sig = {c: rng.standard_normal(n) for c in ("cage_y", "cage_z", "cage_speed", "friction_torque",
+                                               "outer_ring_accel_y", "outer_ring_accel_z")}
+    wc = 600.0 + rng.standard_normal(n)
+    a = extract_features(t, sig, wc, np.full(n, 1500.0), env_noise_rms={"outer_ring_accel_y": 0.3})
+    monkeypatch.setattr(features, "PHASOR_CACHE_SAMPLES", 0)  # every channel computes its own
+    b = extract_features(t, sig, wc, np.full(n, 1500.0), env_noise_rms={"outer_ring_accel_y": 0.3})
+    assert a.value.keys() == b.value.keys() and a.sigma.keys() == b.sigma.keys() and len(a.value) > 150
+    assert all(a.value[c] == b.value[c] for c in a.value) and all(a.sigma[c] == b.sigma[c] for c in a.sigma)
+    x = sig["friction_torque"]
+    bands = [(20.0, 500.0), (500.0, 2000.0), (2000.0, 8000.0)]
+    assert features._band_rms_many(x, fs, bands) == [features._band_rms(x, fs, lo, hi) for lo, hi in bands]
+    tone = 2.0 * np.sin(2 * np.pi * 1000.0 * t)
+    assert features._band_rms(tone, fs, 500.0, 2000.0) == pytest.approx(2.0 / math.sqrt(2.0), rel=1e-3)
+
+
 def test_feature_noise_level_matches_white_noise():
     rng = np.random.default_rng(0)
     fs, n = 50000.0, 4000

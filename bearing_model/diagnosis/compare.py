@@ -151,9 +151,25 @@ class PointData:
     #: per-cell residual variance from the chaotic whirl alone (two independent realisations:
     #: the recording's and the nominal run's), estimated by :func:`.signature.ensure_chaos`
     chaos_var: np.ndarray | None = None
+    #: the cells' channel masks, built on first use by :func:`_cell_masks` (not copied by
+    #: ``dataclasses.replace``: a copy with other cells builds its own)
+    _masks: dict | None = field(default=None, init=False, repr=False, compare=False)
 
     def index(self, cell) -> int:
         return self.cells.index(cell)
+
+
+def _cell_masks(p: PointData) -> dict:
+    """Boolean masks over ``p.cells``, computed once per point (``p.cells`` is not changed
+    after a point is made): "channel" -> {channel: its cells}, "dc" -> {channel: its DC
+    cell}, "scored" -> the cells not in ``MASKED_CELLS``."""
+    if p._masks is None:
+        chans = [c[0] for c in p.cells]
+        dc = np.array([c[2] == "DC" for c in p.cells])
+        by = {ch: np.array([x == ch for x in chans]) for ch in dict.fromkeys(chans)}
+        p._masks = {"channel": by, "dc": {ch: m & dc for ch, m in by.items()},
+                    "scored": np.array([c not in MASKED_CELLS for c in p.cells])}
+    return p._masks
 
 
 def magnitude_change(nom: np.ndarray, a: np.ndarray, b: np.ndarray, is_order: np.ndarray) -> np.ndarray:
@@ -433,9 +449,16 @@ class Calibration:
 
 
 def cell_gains(p: PointData, cal: Calibration) -> np.ndarray:
-    """Calibrated sensor gain of every cell (the orbit takes the y probe's)."""
-    return np.array([cal.gains.get(cell[0], cal.gains.get("cage_y" if cell[0] == "cage_orbit" else "", 1.0))
-                     for cell in p.cells])
+    """Calibrated sensor gain of every cell (the orbit takes the y probe's; 1 for a channel
+    without a gain)."""
+    by = _cell_masks(p)["channel"]
+    g = np.ones(len(p.cells))
+    if "cage_orbit" in by and "cage_orbit" not in cal.gains and "cage_y" in cal.gains:
+        g[by["cage_orbit"]] = cal.gains["cage_y"]
+    for ch, v in cal.gains.items():
+        if ch in by:
+            g[by[ch]] = v
+    return g
 
 
 def calibrated_cells(p: PointData, cal: Calibration) -> np.ndarray:
@@ -453,7 +476,11 @@ def predict(p: PointData, cal: Calibration, extra: np.ndarray | None = None) -> 
     if extra is not None:
         c = c + extra
     v = cell_values(c, p.is_order) * cell_gains(p, cal)
-    off = np.array([cal.offsets.get(cell[0], 0.0) if cell[2] == "DC" else 0.0 for cell in p.cells])
+    dc = _cell_masks(p)["dc"]
+    off = np.zeros(len(p.cells))
+    for ch, o in cal.offsets.items():
+        if ch in dc:
+            off[dc[ch]] = o
     return v + off
 
 
@@ -487,7 +514,7 @@ def residual(p: PointData, pred: np.ndarray, form_var: np.ndarray | None = None)
 
 def scored_mask(p: PointData) -> np.ndarray:
     """Cells that are scored (not masked by the runout nuisance)."""
-    return np.array([c not in MASKED_CELLS for c in p.cells])
+    return _cell_masks(p)["scored"].copy()
 
 
 def calibrate(points: list[PointData]) -> Calibration:

@@ -90,35 +90,80 @@ def _phase(t: np.ndarray, speed: np.ndarray) -> np.ndarray:
     return th
 
 
-def _order_coeffs(x: np.ndarray, theta: np.ndarray, orders, w: np.ndarray, complex_signal: bool):
+#: records of at most this many samples keep their phasors exp(-i k theta) for the other
+#: channels (:class:`_Phasors`; 2^16 complex samples are 1 MiB per order)
+PHASOR_CACHE_SAMPLES = 1 << 16
+
+
+class _Phasors:
+    """exp(-i k theta) of one phase record per order k, computed once and shared by every
+    channel of the record (the same values as computing them per channel)."""
+
+    def __init__(self, theta: np.ndarray):
+        self.theta = theta
+        self._keep = theta.size <= PHASOR_CACHE_SAMPLES
+        self._e: dict = {}
+
+    def __call__(self, k) -> np.ndarray:
+        e = self._e.get(k)
+        if e is None:
+            e = np.exp(-1j * k * self.theta)
+            if self._keep:
+                self._e[k] = e
+        return e
+
+
+def _phasors(theta) -> _Phasors:
+    return theta if isinstance(theta, _Phasors) else _Phasors(theta)
+
+
+def _order_coeffs(x: np.ndarray, theta, orders, w: np.ndarray, complex_signal: bool):
+    """Order coefficients sum(w x exp(-i k theta)) / sum(w) (x 2 for a real signal) for k in
+    ``orders``; ``theta``: the phase [rad] or its :class:`_Phasors`."""
+    ph = _phasors(theta)
     sw = w.sum()
+    wx = w * x
     out = {}
     for k in orders:
-        c = np.sum(w * x * np.exp(-1j * k * theta)) / sw
+        c = np.sum(wx * ph(k)) / sw
         out[k] = c if complex_signal else 2.0 * c
     return out
 
 
 def _noise_at(x, theta, k, w, complex_signal):
-    """Incoherent amplitude level near order k: RMS of |c| at k +/- 0.5 and k +/- 0.75."""
+    """Incoherent amplitude level near order k: RMS of |c| at k +/- 0.5 and k +/- 0.75
+    (``theta``: as :func:`_order_coeffs`)."""
+    ph = _phasors(theta)
     offs = (-0.75, -0.5, 0.5, 0.75)
     vals = []
+    wx = w * x
     for d in offs:
         kk = k + d
         if not complex_signal and kk <= 0.25:
             continue
-        c = np.sum(w * x * np.exp(-1j * kk * theta)) / w.sum()
+        c = np.sum(wx * ph(kk)) / w.sum()
         vals.append(abs(c if complex_signal else 2 * c))
     return float(np.sqrt(np.mean(np.square(vals)))) if vals else 0.0
 
 
-def _band_rms(x: np.ndarray, fs: float, lo: float, hi: float) -> float:
-    X = np.fft.rfft((x - x.mean()) * np.hanning(x.size))
+def _band_rms_many(x: np.ndarray, fs: float, bands) -> list:
+    """RMS [unit of x] of ``x`` in each band (lo, hi) [Hz] of ``bands``, from one Hann-windowed
+    spectrum, power-corrected for the window."""
+    w = np.hanning(x.size)
+    X = np.fft.rfft((x - x.mean()) * w)
     f = np.fft.rfftfreq(x.size, 1.0 / fs)
-    win_pow = np.mean(np.hanning(x.size) ** 2)
-    sel = (f >= lo) & (f < hi)
-    p = 2.0 * np.sum(np.abs(X[sel]) ** 2) / (x.size ** 2 * win_pow)
-    return float(math.sqrt(max(p, 0.0)))
+    win_pow = np.mean(w ** 2)
+    out = []
+    for lo, hi in bands:
+        sel = (f >= lo) & (f < hi)
+        p = 2.0 * np.sum(np.abs(X[sel]) ** 2) / (x.size ** 2 * win_pow)
+        out.append(float(math.sqrt(max(p, 0.0))))
+    return out
+
+
+def _band_rms(x: np.ndarray, fs: float, lo: float, hi: float) -> float:
+    """RMS of ``x`` in the band [lo, hi) Hz (:func:`_band_rms_many`)."""
+    return _band_rms_many(x, fs, [(lo, hi)])[0]
 
 
 def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft_speed: np.ndarray,
@@ -143,6 +188,7 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
     fs = (n - 1) / (t[-1] - t[0])
     th_c = _phase(t, np.asarray(cage_speed, float))
     th_s = _phase(t, np.asarray(shaft_speed, float))
+    ph_c, ph_s = _Phasors(th_c), _Phasors(th_s)  # shared by the channels
     w = np.hanning(n)
     fsz = FeatureSet()
     fsz.meta = {"fs": fs, "duration": float(t[-1] - t[0]), "cage_speed_mean": float(np.mean(cage_speed)),
@@ -159,15 +205,16 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             bm = np.array([x[b].mean() for b in blocks])
             fsz.sigma[(ch, "stationary", "DC")] = float(np.std(bm, ddof=1) / 2.0)
         xa = x - m
-        for lo, hi in BANDS:
-            if hi > 0.5 * fs:
-                continue
+        bands = [(lo, hi) for lo, hi in BANDS if hi <= 0.5 * fs]
+        vals = _band_rms_many(xa, fs, bands)
+        per_block = [_band_rms_many(xa[b], fs, bands) for b in blocks] if noise else None
+        for j, (lo, hi) in enumerate(bands):
             cell = (ch, "stationary", f"band:{lo:g}-{hi:g}Hz")
-            fsz.value[cell] = _band_rms(xa, fs, lo, hi)
+            fsz.value[cell] = vals[j]
             if noise:
-                br = np.array([_band_rms(xa[b], fs, lo, hi) for b in blocks])
+                br = np.array([v[j] for v in per_block])
                 fsz.sigma[cell] = float(np.std(br, ddof=1) / 2.0)
-        for frame, th, orders in (("cage", th_c, CAGE_ORDERS), ("shaft", th_s, SHAFT_ORDERS)):
+        for frame, th, orders in (("cage", ph_c, CAGE_ORDERS), ("shaft", ph_s, SHAFT_ORDERS)):
             co = _order_coeffs(xa, th, orders, w, False)
             for k, c in co.items():
                 fsz.value[(ch, frame, k)] = c
@@ -187,17 +234,17 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             env = env - env.mean()
             for q in (1, 2):
                 cell = (ch, "cage", f"env:{q * n_balls}")
-                fsz.value[cell] = _order_coeffs(env, th_c, [q * n_balls], w, False)[q * n_balls]
+                fsz.value[cell] = _order_coeffs(env, ph_c, [q * n_balls], w, False)[q * n_balls]
                 if noise:
-                    fsz.sigma[cell] = _noise_at(env, th_c, q * n_balls, w, False)
+                    fsz.sigma[cell] = _noise_at(env, ph_c, q * n_balls, w, False)
     if "cage_y" in signals and "cage_z" in signals:
         r = np.asarray(signals["cage_y"], float) + 1j * np.asarray(signals["cage_z"], float)
         r = r - r.mean()
-        co = _order_coeffs(r, th_c, ORBIT_ORDERS, w, True)
+        co = _order_coeffs(r, ph_c, ORBIT_ORDERS, w, True)
         for k, c in co.items():
             fsz.value[("cage_orbit", "cage", k)] = c
             if noise:
-                fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, th_c, k, w, True)
+                fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, ph_c, k, w, True)
         cell = ("cage_orbit", "cage", "fwd1")
         fsz.value[cell] = co[1] - np.conj(co[-1])
         if noise:

@@ -19,6 +19,7 @@ reused across recording sets and benchmark cases (the engine is deterministic).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -63,12 +64,21 @@ def engine_fingerprint() -> str:
     return _FINGERPRINT
 
 
+@functools.lru_cache(maxsize=256)
+def _lowpass_coefficients(fs: float, fc: float) -> tuple:
+    """(b, a) of the bilinear transform of 1 / (1 + s / (2 pi fc)) at ``fs`` [Hz] (designed
+    once per cut-off: the cut-off profile filters every run at the same few)."""
+    from scipy.signal import bilinear
+
+    return bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
+
+
 def first_order_lowpass(x: np.ndarray, fs: float, fc: float) -> np.ndarray:
     """A first-order sensor low-pass of cut-off ``fc`` [Hz] on samples at ``fs`` [Hz] (bilinear
     transform of 1 / (1 + s / (2 pi fc))), started at rest on the first sample."""
-    from scipy.signal import bilinear, lfilter
+    from scipy.signal import lfilter
 
-    b, a = bilinear([1.0], [1.0 / (2 * math.pi * fc), 1.0], fs)
+    b, a = _lowpass_coefficients(float(fs), float(fc))
     return lfilter(b, a, x - x[0]) + x[0]
 
 
