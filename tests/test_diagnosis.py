@@ -1244,8 +1244,9 @@ def test_the_located_cells_figure_shows_each_cells_residual_in_noise_levels(tmp_
     """locate.located_residuals: a located DC cell (torque, 2 noise levels off with the nominal
     model) and an order cell; the fitted term mends the DC cell (0 after) and leaves the order
     cell alone; hand-computed from the cells' noise (sigma_meas 1e-3 for the DC value, the
-    debiased magnitude for the order cell). A located cell of no point is skipped; the figure
-    is written, and nothing without a located cell in the points."""
+    debiased magnitude for the order cell). A located cell of no point is skipped, one located
+    twice is drawn once; the figure is written, and nothing without a located cell in the
+    points."""
     from bearing_model.diagnosis.compare import Calibration, PointData
     from bearing_model.diagnosis.locate import located_residuals, plot_located_cells
     from bearing_model.parameters import OperatingPoint
@@ -1264,6 +1265,9 @@ def test_the_located_cells_figure_shows_each_cells_residual_in_noise_levels(tmp_
     z_order = (math.sqrt(25e-12 - 1e-12) - 3e-6) / math.sqrt(0.5e-12)
     assert rows[1][1] == pytest.approx(z_order) and rows[1][2] == pytest.approx(z_order)
     assert located_residuals([p], Calibration(), loc)[0][2] is None
+    # a cell located again, by a second candidate of the whole-signature route: one bar
+    again = loc + [dict(loc[0], via="signature of gravity")]
+    assert [r[0] for r in located_residuals([p], Calibration(), again)] == [r[0] for r in rows]
     assert plot_located_cells([p], Calibration(), loc, tmp_path / "a.png") and (tmp_path / "a.png").stat().st_size > 0
     assert not plot_located_cells([p], Calibration(), loc[2:], tmp_path / "b.png") and not (tmp_path / "b.png").exists()
 

@@ -504,3 +504,20 @@ def test_folds_that_some_replicates_reach_validate_with_the_out_of_sample_gain(m
                           loo_null=-60.0)
     f = next(f for f in v.fits if f.id == "gravity")
     assert f.loo_p == pytest.approx(1 / 25) and f.heldout_p == 1.0 and not f.passes
+
+
+def test_the_reports_signature_cells_stand_under_the_candidate_that_located_them():
+    """An "unexplained" verdict of the whole-signature route locates cells for every detected
+    candidate, and one cell can be among the largest shares of several: the report's table
+    names the candidate of each row, so a repeated cell is not read as a duplicate."""
+    from bearing_model.diagnosis.report import signature_cells_table
+
+    cell = {"channel": "cage_y", "frame": "stationary", "order": "band:20-500Hz", "operating_point": "10000rpm/1200N",
+            "role": "train", "p": 1.8e-8}
+    located = [dict(cell, via="signature of cage_imbalance", share_of_delta=0.36),
+               dict(cell, via="signature of gravity", share_of_delta=0.32),
+               dict(cell, channel="cage_z", via=None, share_of_delta=0.5)]  # a cell-route discovery: not listed
+    rows = [r for r in signature_cells_table(located) if r.startswith("| ") and not r.startswith("| candidate")]
+    assert rows == ["| cage_imbalance | cage_y | stationary | band:20-500Hz | 10000rpm/1200N | 36 % |",
+                    "| gravity | cage_y | stationary | band:20-500Hz | 10000rpm/1200N | 32 % |"]
+    assert "| candidate | channel | frame | order/band | point | share |" in signature_cells_table(located)

@@ -227,7 +227,8 @@ def located_residuals(points: list[PointData], cal: Calibration, located: list, 
     entries, at most ``LOCATED_PLOT_CELLS``): the signed residual of each, measured minus
     predicted, in units of its total noise level (:func:`.compare.cell_z`: measurement noise
     and the model-form allowance) with the nominal model and with ``extra`` (``z_after``
-    None without it). A cell of no point of ``points`` is skipped."""
+    None without it). A cell of no point of ``points`` is skipped, and a cell listed again
+    (the whole-signature route locates cells for each detected candidate) is drawn once."""
     by_label = {p.label: p for p in points}
     z = {}  # label -> the point's residuals in noise levels, (before, after or None), once per point
 
@@ -238,12 +239,15 @@ def located_residuals(points: list[PointData], cal: Calibration, located: list, 
                           None if after is None else cell_z(p, predict(p, cal, after)))
         return z[p.label]
 
-    out = []
-    for d in located[:LOCATED_PLOT_CELLS]:
+    out, seen = [], set()
+    for d in located:
+        if len(out) == LOCATED_PLOT_CELLS:
+            break
         p = by_label.get(d["operating_point"])
         c = (d["channel"], d["frame"], d["order"])
-        if p is None or c not in p.cells:
+        if p is None or c not in p.cells or (p.label, c) in seen:
             continue
+        seen.add((p.label, c))
         i = p.cells.index(c)
         zb, za = residuals(p)
         out.append((f"{cell_name(c)} @ {p.label} ({p.role})", float(zb[i]), None if za is None else float(za[i])))

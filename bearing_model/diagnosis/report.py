@@ -118,6 +118,22 @@ def _overlays(out: Path, res: dict, points, cache_dir=None) -> list:
     return figs
 
 
+def signature_cells_table(located: list) -> list:
+    """Markdown lines of the whole-signature route's located cells (those with a ``via``),
+    under the candidate each was located by: a cell can stand under several candidates."""
+    L = ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
+         "unexplained verdict, of the detection statistic of every candidate below the threshold, "
+         "candidate by candidate (a cell can stand under several). A share is the cell's part of that "
+         "candidate's total; other cells can contribute negatively, so a candidate's listed shares "
+         "can add up to more than 100 %:", "",
+         "| candidate | channel | frame | order/band | point | share |", "|---|---|---|---|---|---|"]
+    for d in located:
+        if d.get("via"):
+            L.append(f"| {d['via'].removeprefix('signature of ')} | {d['channel']} | {d['frame']} | "
+                     f"{d['order']} | {d['operating_point']} | {100 * d['share_of_delta']:.0f} % |")
+    return L
+
+
 def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=None) -> Path:
     """Write ``report.md`` and its figures into ``out_dir``; returns the report path."""
     out = Path(out_dir)
@@ -266,13 +282,7 @@ def write_report(out_dir, res: dict, points, cal, loc, after, extra, cache_dir=N
                       f"{nv['loo_gain']:.1f} (null p {_p(nv['loo_null_p'])}), out-of-sample null p "
                       f"{_p(nv['out_of_sample_null_p'])}."]
         if any(d.get("via") for d in res["located"]):
-            L += ["", "Cells carrying the largest shares of the named (or tied) candidate's Delta, or, for an "
-                  "unexplained verdict, of the detection statistic of every candidate below the threshold:", "",
-                  "| channel | frame | order/band | point | share |", "|---|---|---|---|---|"]
-            for d in res["located"]:
-                if d.get("via"):
-                    L.append(f"| {d['channel']} | {d['frame']} | {d['order']} | {d['operating_point']} | "
-                             f"{100 * d['share_of_delta']:.0f} % |")
+            L += signature_cells_table(res["located"])
     L += ["", "## Candidates (ranked)", "",
           "Delta BIC is the cell route's; for candidates of the whole-signature route the column holds "
           "their GLS Delta (section above).", "",
