@@ -1265,6 +1265,12 @@ def test_the_located_cells_figure_shows_each_cells_residual_in_noise_levels(tmp_
     z_order = (math.sqrt(25e-12 - 1e-12) - 3e-6) / math.sqrt(0.5e-12)
     assert rows[1][1] == pytest.approx(z_order) and rows[1][2] == pytest.approx(z_order)
     assert located_residuals([p], Calibration(), loc)[0][2] is None
+    # the legend says when the fitted term changes none of the drawn cells
+    from bearing_model.diagnosis.locate import after_label
+
+    assert after_label(rows) == "fitted (after)"
+    assert after_label(located_residuals([p], Calibration(), loc, {"pt": np.zeros(2, complex)})).startswith(
+        "after: unchanged")
     # a cell located again, by a second candidate of the whole-signature route: one bar
     again = loc + [dict(loc[0], via="signature of gravity")]
     assert [r[0] for r in located_residuals([p], Calibration(), again)] == [r[0] for r in rows]

@@ -254,6 +254,15 @@ def located_residuals(points: list[PointData], cal: Calibration, located: list, 
     return out
 
 
+def after_label(rows: list) -> str:
+    """Legend of the 'after' bars of :func:`plot_located_cells`: "fitted (after)", or, when the
+    fitted term changes none of the drawn cells (an "unexplained" verdict whose correction
+    keeps no term), a label that says so."""
+    if all(r[2] is None or r[2] == r[1] for r in rows):
+        return "after: unchanged (no fitted term)"
+    return "fitted (after)"
+
+
 def plot_located_cells(points: list[PointData], cal: Calibration, located: list, path,
                        extra: dict | None = None) -> bool:
     """Horizontal bars of :func:`located_residuals`, before (nominal) and after (``extra``);
@@ -271,15 +280,16 @@ def plot_located_cells(points: list[PointData], cal: Calibration, located: list,
     ax.barh(y + 0.2, [r[1] for r in rows], height=0.38, color="tab:red", label="nominal (before)")
     if any(r[2] is not None for r in rows):
         ax.barh(y - 0.2, [0.0 if r[2] is None else r[2] for r in rows], height=0.38, color="tab:blue",
-                label="fitted (after)")
+                label=after_label(rows))
     ax.axvline(0.0, color="k", lw=0.6)
     for v in (-3.0, 3.0):
         ax.axvline(v, color="0.6", lw=0.6, ls=":")
     ax.set_yticks(y)
     ax.set_yticklabels([r[0] for r in rows], fontsize=6)
     ax.set_xlabel("residual, measured - predicted [noise levels incl. model-form allowance]", fontsize=7)
-    ax.legend(fontsize=6, loc="best")
-    ax.set_title("located cells before and after the fit (dotted: +/- 3)", fontsize=8)
+    # above the bars, which fill the axes' width
+    ax.legend(fontsize=6, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    ax.set_title("located cells before and after the fit (dotted: +/- 3)", fontsize=8, pad=16)
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
