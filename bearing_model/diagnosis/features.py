@@ -113,16 +113,10 @@ class _Phasors:
         return e
 
 
-def _phasors(theta) -> _Phasors:
-    return theta if isinstance(theta, _Phasors) else _Phasors(theta)
-
-
-def _order_coeffs(x: np.ndarray, theta, orders, w: np.ndarray, complex_signal: bool):
+def _order_coeffs(wx: np.ndarray, sw: float, ph: _Phasors, orders, complex_signal: bool):
     """Order coefficients sum(w x exp(-i k theta)) / sum(w) (x 2 for a real signal) for k in
-    ``orders``; ``theta``: the phase [rad] or its :class:`_Phasors`."""
-    ph = _phasors(theta)
-    sw = w.sum()
-    wx = w * x
+    ``orders``, from the windowed signal ``wx`` = w x, ``sw`` = sum(w) and the record's
+    phasors ``ph``."""
     out = {}
     for k in orders:
         c = np.sum(wx * ph(k)) / sw
@@ -130,18 +124,15 @@ def _order_coeffs(x: np.ndarray, theta, orders, w: np.ndarray, complex_signal: b
     return out
 
 
-def _noise_at(x, theta, k, w, complex_signal):
+def _noise_at(wx: np.ndarray, sw: float, ph: _Phasors, k, complex_signal: bool) -> float:
     """Incoherent amplitude level near order k: RMS of |c| at k +/- 0.5 and k +/- 0.75
-    (``theta``: as :func:`_order_coeffs`)."""
-    ph = _phasors(theta)
-    offs = (-0.75, -0.5, 0.5, 0.75)
+    (arguments as :func:`_order_coeffs`)."""
     vals = []
-    wx = w * x
-    for d in offs:
+    for d in (-0.75, -0.5, 0.5, 0.75):
         kk = k + d
         if not complex_signal and kk <= 0.25:
             continue
-        c = np.sum(wx * ph(kk)) / w.sum()
+        c = np.sum(wx * ph(kk)) / sw
         vals.append(abs(c if complex_signal else 2 * c))
     return float(np.sqrt(np.mean(np.square(vals)))) if vals else 0.0
 
@@ -190,6 +181,7 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
     th_s = _phase(t, np.asarray(shaft_speed, float))
     ph_c, ph_s = _Phasors(th_c), _Phasors(th_s)  # shared by the channels
     w = np.hanning(n)
+    sw = w.sum()
     fsz = FeatureSet()
     fsz.meta = {"fs": fs, "duration": float(t[-1] - t[0]), "cage_speed_mean": float(np.mean(cage_speed)),
                 "shaft_speed_mean": float(np.mean(shaft_speed)),
@@ -214,12 +206,13 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
             if noise:
                 br = np.array([v[j] for v in per_block])
                 fsz.sigma[cell] = float(np.std(br, ddof=1) / 2.0)
-        for frame, th, orders in (("cage", ph_c, CAGE_ORDERS), ("shaft", ph_s, SHAFT_ORDERS)):
-            co = _order_coeffs(xa, th, orders, w, False)
+        wx = w * xa
+        for frame, ph, orders in (("cage", ph_c, CAGE_ORDERS), ("shaft", ph_s, SHAFT_ORDERS)):
+            co = _order_coeffs(wx, sw, ph, orders, False)
             for k, c in co.items():
                 fsz.value[(ch, frame, k)] = c
                 if noise:
-                    fsz.sigma[(ch, frame, k)] = _noise_at(xa, th, k, w, False)
+                    fsz.sigma[(ch, frame, k)] = _noise_at(wx, sw, ph, k, False)
         if ch.startswith("outer_ring_accel"):
             # envelope at the ball-pass order Z (BPFO, outer ring fixed): band 2-10 kHz
             X = np.fft.rfft(xa)
@@ -231,20 +224,20 @@ def extract_features(t: np.ndarray, signals: dict, cage_speed: np.ndarray, shaft
                 # per-quadrature sd of the white noise that falls in the band
                 band = max(min(ENV_BAND_HZ[1], 0.5 * fs) - ENV_BAND_HZ[0], 0.0)
                 env = rician_mean(env, sig * math.sqrt(band / (0.5 * fs)))
-            env = env - env.mean()
+            we = w * (env - env.mean())
             for q in (1, 2):
                 cell = (ch, "cage", f"env:{q * n_balls}")
-                fsz.value[cell] = _order_coeffs(env, ph_c, [q * n_balls], w, False)[q * n_balls]
+                fsz.value[cell] = _order_coeffs(we, sw, ph_c, [q * n_balls], False)[q * n_balls]
                 if noise:
-                    fsz.sigma[cell] = _noise_at(env, ph_c, q * n_balls, w, False)
+                    fsz.sigma[cell] = _noise_at(we, sw, ph_c, q * n_balls, False)
     if "cage_y" in signals and "cage_z" in signals:
         r = np.asarray(signals["cage_y"], float) + 1j * np.asarray(signals["cage_z"], float)
-        r = r - r.mean()
-        co = _order_coeffs(r, ph_c, ORBIT_ORDERS, w, True)
+        wr = w * (r - r.mean())
+        co = _order_coeffs(wr, sw, ph_c, ORBIT_ORDERS, True)
         for k, c in co.items():
             fsz.value[("cage_orbit", "cage", k)] = c
             if noise:
-                fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(r, ph_c, k, w, True)
+                fsz.sigma[("cage_orbit", "cage", k)] = _noise_at(wr, sw, ph_c, k, True)
         cell = ("cage_orbit", "cage", "fwd1")
         fsz.value[cell] = co[1] - np.conj(co[-1])
         if noise:
